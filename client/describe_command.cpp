@@ -1,0 +1,99 @@
+#include "describe_command.h"
+
+#include <fstream>
+#include <iomanip>
+#include <nlohmann/json.hpp>
+#include <ostream>
+
+#include "util/error.h"
+#include "util/timer.h"
+
+namespace shape {
+
+int runDescribe(const DescribeArgs& args, std::ostream& out, std::ostream& err) {
+  try {
+    Stopwatch watch;
+    const PreparedMesh pm = loadMesh(args.mesh_path, args.prepare);
+    const double t_load = watch.lap();
+    const Eigen::SparseMatrix<double> C = cotanStiffness(pm.mesh);
+    const Eigen::VectorXd M = lumpedMass(pm.mesh, args.eigen.mass);
+    const double t_ops = watch.lap();
+    const Eigenbasis basis = computeEigenbasis(C, M, args.eigen);
+    const double t_eig = watch.lap();
+    const Eigen::MatrixXd desc = computeDescriptor(basis, args.descriptor);
+    const double t_desc = watch.lap();
+    if (!args.out_csv.empty()) {
+      std::ofstream csv(args.out_csv);
+      if (!csv) throw Error(ErrorCode::kIo, "cannot write '" + args.out_csv + "'");
+      csv << std::setprecision(17);
+      for (Eigen::Index i = 0; i < desc.rows(); ++i) {
+        for (Eigen::Index j = 0; j < desc.cols(); ++j) csv << (j ? "," : "") << desc(i, j);
+        csv << '\n';
+      }
+      if (!csv) throw Error(ErrorCode::kIo, "writing '" + args.out_csv + "' failed");
+    }
+    const double t_write = watch.lap();
+
+    if (args.json) {
+      nlohmann::json j;
+      j["mesh"] = args.mesh_path;
+      j["format"] = pm.read.format;
+      j["vertices"] = pm.mesh.numVertices();
+      j["faces"] = pm.mesh.numFaces();
+      j["components"] = pm.repairs.components;
+      j["original_area"] = pm.original_area;
+      j["repairs"] = {{"duplicate_vertices", pm.repairs.duplicate_vertices},
+                      {"unreferenced_vertices", pm.repairs.unreferenced_vertices},
+                      {"degenerate_faces", pm.repairs.degenerate_faces},
+                      {"duplicate_faces", pm.repairs.duplicate_faces},
+                      {"polygons_triangulated", pm.read.polygons_triangulated},
+                      {"nonmanifold_faces_dropped", pm.read.nonmanifold_faces_dropped}};
+      j["eigenvalues"] = std::vector<double>(basis.values.data(),
+                                             basis.values.data() + basis.values.size());
+      j["max_residual"] = basis.max_residual;
+      j["relative_residual"] = basis.relative_residual;
+      j["orthonormality_error"] = basis.orthonormality_error;
+      j["solver"] = basis.method;
+      j["descriptor"] = descriptorTypeName(args.descriptor.type);
+      j["descriptor_dimension"] = desc.cols();
+      j["seconds"] = {{"load", t_load},        {"operators", t_ops}, {"eigensolve", t_eig},
+                      {"descriptor", t_desc},  {"write", t_write},
+                      {"total", t_load + t_ops + t_eig + t_desc + t_write}};
+      out << j.dump(2) << '\n';
+      return 0;
+    }
+    out << args.mesh_path << " (" << pm.read.format << ")\n"
+        << "  vertices " << pm.mesh.numVertices() << ", faces " << pm.mesh.numFaces()
+        << ", components " << pm.repairs.components << ", area before normalisation "
+        << pm.original_area << "\n";
+    if (pm.faces_before_decimation != pm.mesh.numFaces())
+      out << "  decimated from " << pm.faces_before_decimation << " faces\n";
+    auto repairs = pm.repairs.describe();
+    if (pm.read.polygons_triangulated)
+      repairs.push_back("triangulated polygons: " + std::to_string(pm.read.polygons_triangulated));
+    if (pm.read.nonmanifold_faces_dropped)
+      repairs.push_back("dropped non-manifold faces: " +
+                        std::to_string(pm.read.nonmanifold_faces_dropped));
+    out << "  repairs: " << (repairs.empty() ? "none" : "") << "\n";
+    for (const auto& r : repairs) out << "    " << r << "\n";
+    out << "  eigenvalues (" << basis.size() << ", unit-area mesh, " << basis.method << "):\n";
+    out << std::setprecision(6);
+    for (int l = 0; l < basis.size(); ++l)
+      out << (l % 8 == 0 ? "    " : " ") << basis.values[l] << ((l % 8 == 7) ? "\n" : "");
+    if (basis.size() % 8) out << "\n";
+    out << "  max residual ‖Cφ-λMφ‖ " << basis.max_residual << " (relative "
+        << basis.relative_residual << "), M-orthonormality error " << basis.orthonormality_error
+        << "\n";
+    out << "  descriptor " << descriptorTypeName(args.descriptor.type) << ": " << desc.rows()
+        << " x " << desc.cols() << (args.out_csv.empty() ? "" : " written to " + args.out_csv)
+        << "\n";
+    out << "  seconds: load " << t_load << ", operators " << t_ops << ", eigensolve " << t_eig
+        << ", descriptor " << t_desc << "\n";
+    return 0;
+  } catch (const Error& e) {
+    err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace shape

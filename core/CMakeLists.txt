@@ -1,0 +1,36 @@
+# One library per layer; each depends only on the layers below it:
+# util -> mesh -> spectral -> descriptors.
+
+add_library(shape_util util/error.cpp)
+target_include_directories(shape_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+shape_warnings(shape_util)
+
+add_library(shape_mesh
+  mesh/mesh.cpp
+  mesh/read_mesh.cpp
+  mesh/repair_mesh.cpp
+  mesh/decimate_mesh.cpp
+  mesh/prepare_mesh.cpp
+  mesh/primitives.cpp)
+target_link_libraries(shape_mesh PUBLIC shape_util Eigen3::Eigen PRIVATE OpenMeshCore OpenMeshTools)
+shape_warnings(shape_mesh)
+# OpenMesh's headers warn under -Wall with g++ 12; they are private to two files here.
+set_source_files_properties(mesh/read_mesh.cpp mesh/decimate_mesh.cpp PROPERTIES
+  COMPILE_OPTIONS "-Wno-maybe-uninitialized;-Wno-pedantic;-Wno-unused-parameter")
+
+add_library(shape_spectral
+  spectral/laplacian.cpp
+  spectral/eigenbasis.cpp)
+target_link_libraries(shape_spectral PUBLIC shape_mesh PRIVATE Spectra::Spectra OpenMP::OpenMP_CXX)
+shape_warnings(shape_spectral)
+
+add_library(shape_descriptors
+  descriptors/spectral_signature.cpp
+  descriptors/hks.cpp
+  descriptors/wks.cpp
+  descriptors/sihks.cpp
+  descriptors/sgws.cpp
+  descriptors/point_distance.cpp
+  descriptors/descriptor.cpp)
+target_link_libraries(shape_descriptors PUBLIC shape_spectral PRIVATE OpenMP::OpenMP_CXX)
+shape_warnings(shape_descriptors)

@@ -1,0 +1,36 @@
+#include "descriptors/descriptor.h"
+
+#include "util/error.h"
+
+namespace shape {
+
+DescriptorType parseDescriptorType(const std::string& name) {
+  if (name == "sgws") return DescriptorType::kSgws;
+  if (name == "hks") return DescriptorType::kHks;
+  if (name == "wks") return DescriptorType::kWks;
+  if (name == "sihks") return DescriptorType::kSihks;
+  throw Error(ErrorCode::kInvalidArgument,
+              "unknown descriptor '" + name + "' (use sgws, hks, wks or sihks)");
+}
+
+const char* descriptorTypeName(DescriptorType type) {
+  switch (type) {
+    case DescriptorType::kSgws: return "sgws";
+    case DescriptorType::kHks: return "hks";
+    case DescriptorType::kWks: return "wks";
+    case DescriptorType::kSihks: return "sihks";
+  }
+  return "sgws";
+}
+
+Eigen::MatrixXd computeDescriptor(const Eigenbasis& basis, const DescriptorOptions& options) {
+  switch (options.type) {
+    case DescriptorType::kSgws: return sgws(basis, options.sgws);
+    case DescriptorType::kHks: return hks(basis, options.hks);
+    case DescriptorType::kWks: return wks(basis, options.wks);
+    case DescriptorType::kSihks: return sihks(basis, options.sihks);
+  }
+  return sgws(basis, options.sgws);
+}
+
+}  // namespace shape

@@ -1,0 +1,21 @@
+// The form every point signature here shares (SPEC §2): sig(j)_c = Σ_l K(λ_l)_c φ_l(j)².
+#pragma once
+
+#include <Eigen/Core>
+
+#include "spectral/eigenbasis.h"
+
+namespace shape {
+
+// #V by d signature from a k by d matrix of kernel values K(l, c) = K_c(λ_l), over the first
+// K.rows() eigenpairs of `basis` (so a caller skips the constant pair by zeroing its row).
+Eigen::MatrixXd kernelSignature(const Eigenbasis& basis, const Eigen::MatrixXd& K);
+
+// n log-spaced values from a to b inclusive (a, b > 0); n = 1 gives {a}.
+Eigen::VectorXd logspace(double a, double b, int n);
+
+// The smallest non-zero eigenvalue (the first one above 1e-8 λ_k): λ_2 on a connected mesh,
+// the first non-constant one on a mesh of several components.
+double firstNonZeroEigenvalue(const Eigenbasis& basis);
+
+}  // namespace shape

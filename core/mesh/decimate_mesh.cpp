@@ -1,0 +1,56 @@
+// Every OpenMesh decimater call is here.
+#include "mesh/decimate_mesh.h"
+
+#include <OpenMesh/Core/IO/MeshIO.hh>
+#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+#include <OpenMesh/Tools/Decimater/DecimaterT.hh>
+#include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
+
+#include <vector>
+
+#include "util/error.h"
+
+namespace shape {
+namespace {
+struct DoubleTraits : public OpenMesh::DefaultTraits {
+  using Point = OpenMesh::Vec3d;
+  using Normal = OpenMesh::Vec3d;
+};
+using TriMesh = OpenMesh::TriMesh_ArrayKernelT<DoubleTraits>;
+}  // namespace
+
+Mesh decimateMesh(const Mesh& mesh, int target_faces) {
+  if (target_faces < 4)
+    throw Error(ErrorCode::kInvalidArgument, "decimation target must be at least 4 faces");
+  if (mesh.numFaces() <= target_faces) return mesh;
+  TriMesh tm;
+  std::vector<TriMesh::VertexHandle> vh(mesh.numVertices());
+  for (int v = 0; v < mesh.numVertices(); ++v)
+    vh[v] = tm.add_vertex(TriMesh::Point(mesh.V(v, 0), mesh.V(v, 1), mesh.V(v, 2)));
+  for (int f = 0; f < mesh.numFaces(); ++f)
+    tm.add_face(vh[mesh.F(f, 0)], vh[mesh.F(f, 1)], vh[mesh.F(f, 2)]);
+
+  OpenMesh::Decimater::DecimaterT<TriMesh> decimater(tm);
+  OpenMesh::Decimater::ModQuadricT<TriMesh>::Handle quadric;
+  decimater.add(quadric);
+  decimater.module(quadric).unset_max_err();
+  if (!decimater.initialize())
+    throw Error(ErrorCode::kInternal, "the decimater could not be initialised");
+  decimater.decimate_to_faces(0, static_cast<size_t>(target_faces));
+  tm.garbage_collection();
+
+  Mesh out;
+  out.V.resize(static_cast<Eigen::Index>(tm.n_vertices()), 3);
+  for (const auto v : tm.vertices()) {
+    const auto& p = tm.point(v);
+    out.V.row(v.idx()) << p[0], p[1], p[2];
+  }
+  out.F.resize(static_cast<Eigen::Index>(tm.n_faces()), 3);
+  for (const auto f : tm.faces()) {
+    int c = 0;
+    for (const auto v : tm.fv_range(f)) out.F(f.idx(), c++) = v.idx();
+  }
+  return out;
+}
+
+}  // namespace shape

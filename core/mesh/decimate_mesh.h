@@ -1,0 +1,14 @@
+// Simplification to a target face count with OpenMesh's quadric-error decimater (the paper
+// simplified every SHREC mesh to 2,000 faces before computing descriptors).
+#pragma once
+
+#include "mesh/mesh.h"
+
+namespace shape {
+
+// Collapses edges by quadric error until at most `target_faces` faces remain (or no legal
+// collapse is left). Returns the mesh unchanged when it already has that few faces.
+// Throws Error(kInvalidArgument) when target_faces < 4.
+Mesh decimateMesh(const Mesh& mesh, int target_faces);
+
+}  // namespace shape

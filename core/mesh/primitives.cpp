@@ -1,0 +1,97 @@
+#include "mesh/primitives.h"
+
+#include <cmath>
+#include <map>
+#include <utility>
+#include <vector>
+
+#include "util/error.h"
+
+namespace shape {
+
+Mesh icosphere(int subdivisions) {
+  if (subdivisions < 0 || subdivisions > 8)
+    throw Error(ErrorCode::kInvalidArgument, "icosphere subdivisions must be in 0..8");
+  const double t = (1.0 + std::sqrt(5.0)) / 2.0;
+  std::vector<Eigen::Vector3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0},
+                                    {0, -1, t}, {0, 1, t}, {0, -1, -t}, {0, 1, -t},
+                                    {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+  for (auto& p : v) p.normalize();
+  std::vector<Eigen::Vector3i> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
+                                    {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
+                                    {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
+                                    {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
+  for (int s = 0; s < subdivisions; ++s) {
+    std::map<std::pair<int, int>, int> mid;
+    auto midpoint = [&](int a, int b) {
+      const auto key = std::minmax(a, b);
+      auto it = mid.find(key);
+      if (it != mid.end()) return it->second;
+      v.push_back((v[a] + v[b]).normalized());
+      const int idx = static_cast<int>(v.size()) - 1;
+      mid.emplace(key, idx);
+      return idx;
+    };
+    std::vector<Eigen::Vector3i> nf;
+    nf.reserve(f.size() * 4);
+    for (const auto& tri : f) {
+      const int a = midpoint(tri[0], tri[1]), b = midpoint(tri[1], tri[2]),
+                c = midpoint(tri[2], tri[0]);
+      nf.emplace_back(tri[0], a, c);
+      nf.emplace_back(tri[1], b, a);
+      nf.emplace_back(tri[2], c, b);
+      nf.emplace_back(a, b, c);
+    }
+    f.swap(nf);
+  }
+  Mesh m;
+  m.V.resize(static_cast<Eigen::Index>(v.size()), 3);
+  for (size_t i = 0; i < v.size(); ++i) m.V.row(static_cast<Eigen::Index>(i)) = v[i];
+  m.F.resize(static_cast<Eigen::Index>(f.size()), 3);
+  for (size_t i = 0; i < f.size(); ++i) m.F.row(static_cast<Eigen::Index>(i)) = f[i];
+  return m;
+}
+
+Mesh torus(double R, double r, int nu, int nv) {
+  if (nu < 3 || nv < 3 || !(R > r) || !(r > 0))
+    throw Error(ErrorCode::kInvalidArgument, "torus needs nu, nv >= 3 and R > r > 0");
+  Mesh m;
+  m.V.resize(nu * nv, 3);
+  m.F.resize(2 * nu * nv, 3);
+  for (int i = 0; i < nu; ++i) {
+    const double u = 2 * M_PI * i / nu;
+    for (int j = 0; j < nv; ++j) {
+      const double w = 2 * M_PI * j / nv;
+      m.V.row(i * nv + j) << (R + r * std::cos(w)) * std::cos(u),
+          (R + r * std::cos(w)) * std::sin(u), r * std::sin(w);
+    }
+  }
+  int f = 0;
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      const int a = i * nv + j, b = ((i + 1) % nu) * nv + j, c = ((i + 1) % nu) * nv + (j + 1) % nv,
+                d = i * nv + (j + 1) % nv;
+      m.F.row(f++) << a, b, c;
+      m.F.row(f++) << a, c, d;
+    }
+  return m;
+}
+
+Mesh grid(int nx, int ny) {
+  if (nx < 2 || ny < 2) throw Error(ErrorCode::kInvalidArgument, "grid needs nx, ny >= 2");
+  Mesh m;
+  m.V.resize(nx * ny, 3);
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) m.V.row(j * nx + i) << double(i) / (nx - 1), double(j) / (ny - 1), 0;
+  m.F.resize(2 * (nx - 1) * (ny - 1), 3);
+  int f = 0;
+  for (int j = 0; j + 1 < ny; ++j)
+    for (int i = 0; i + 1 < nx; ++i) {
+      const int a = j * nx + i, b = a + 1, c = a + nx + 1, d = a + nx;
+      m.F.row(f++) << a, b, c;
+      m.F.row(f++) << a, c, d;
+    }
+  return m;
+}
+
+}  // namespace shape

@@ -1,0 +1,50 @@
+// The Laplace–Beltrami eigenbasis of a mesh: the smallest k solutions of C φ = λ M φ
+// (SPEC §1), with the checks that make a result trustworthy.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+
+#include "mesh/mesh.h"
+#include "spectral/laplacian.h"
+
+namespace shape {
+
+struct EigenOptions {
+  int k = 150;                 // eigenpairs wanted (paper 150, authors' code 200); capped at n-1
+  MassType mass = MassType::kBarycentric;  // lumped mass variant
+  double shift = -0.01;        // shift-invert σ, for a unit-area mesh (scaled by 1/area)
+  int ncv = 0;                 // Krylov subspace size; 0 picks one from k (see eigenbasis.cpp)
+  int max_restarts = 1000;     // Lanczos restarts before giving up
+  double tolerance = 1e-10;    // relative Ritz-value tolerance of the Lanczos solver
+  int dense_below = 800;       // meshes with fewer vertices use a dense solver (exact, faster)
+  double max_relative_residual = 1e-6;  // a larger residual is reported as a failure
+};
+
+// Result of one solve. Conventions: eigenvalues ascending, λ_1 ≈ 0 with a constant φ_1 on a
+// closed connected mesh (the constant pair is KEPT; callers that skip it say so);
+// eigenvectors M-orthonormal (ΦᵀMΦ = I), the sign of each is arbitrary.
+struct Eigenbasis {
+  Eigen::VectorXd values;    // k eigenvalues, ascending
+  Eigen::MatrixXd vectors;   // #V by k, column l is φ_l
+  Eigen::VectorXd mass;      // #V lumped mass diagonal the basis is orthonormal in
+  double max_residual = 0;   // max_l ‖Cφ_l - λ_l Mφ_l‖₂ (absolute, unit-area scale)
+  double relative_residual = 0;     // max_l ‖Cφ_l - λ_l Mφ_l‖₂ / (‖C‖₁ ‖φ_l‖₂)
+  double orthonormality_error = 0;  // max |ΦᵀMΦ - I|
+  std::string method;        // "dense" or "lanczos-shift-invert"
+  int restarts = 0;          // Lanczos restarts used (0 for dense)
+  int operator_applications = 0;
+
+  int size() const { return static_cast<int>(values.size()); }
+};
+
+// Solves for the smallest min(k, n-1) eigenpairs. Throws Error(kNumericalFailure) with the
+// reason when the solver does not converge or the residual check fails, and
+// Error(kInvalidArgument) for k < 1 or a mesh of fewer than 3 vertices.
+Eigenbasis computeEigenbasis(const Mesh& mesh, const EigenOptions& options = {});
+
+// The same from assembled operators (C #V by #V, M as its #V diagonal).
+Eigenbasis computeEigenbasis(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& M,
+                             const EigenOptions& options = {});
+
+}  // namespace shape

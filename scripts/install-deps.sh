@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Installs every Debian package the build, the tests and the benchmarks need.
+# Used by the README, by .ci/run and by docker/Dockerfile, so all three stay identical.
+# Run as root on Debian 12 (bookworm).
+set -euo pipefail
+if [ "$(id -u)" -ne 0 ]; then
+  echo "install-deps.sh: run as root (apt-get needs it), e.g. sudo $0" >&2
+  exit 1
+fi
+export DEBIAN_FRONTEND=noninteractive
+apt-get update
+apt-get install -y --no-install-recommends \
+  ca-certificates cmake g++ make git \
+  libeigen3-dev libspectra-dev libopenmesh-dev \
+  libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler \
+  libsqlite3-dev sqlite3 libflann-dev \
+  libgtest-dev libgmock-dev libbenchmark-dev \
+  libsuitesparse-dev libcli11-dev nlohmann-json3-dev
