@@ -20,6 +20,7 @@ set_source_files_properties(mesh/read_mesh.cpp mesh/decimate_mesh.cpp PROPERTIES
 
 add_library(shape_spectral
   spectral/laplacian.cpp
+  spectral/block_lanczos.cpp
   spectral/eigenbasis.cpp)
 target_link_libraries(shape_spectral PUBLIC shape_mesh PRIVATE Spectra::Spectra OpenMP::OpenMP_CXX)
 shape_warnings(shape_spectral)

@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "spectral/block_lanczos.h"
 #include "util/error.h"
 
 namespace shape {
@@ -106,11 +107,33 @@ Eigenbasis computeEigenbasis(const Eigen::SparseMatrix<double>& C, const Eigen::
   ncv = std::min(ncv, n);
 
   Eigenbasis basis;
+  const double sigma = options.shift / area;
   if (n < options.dense_below || ncv >= n || ncv <= k) {
     basis = solveDense(C, M, k);
+  } else if (options.solver == EigenSolver::kBlockLanczos) {
+    BlockLanczosOptions bo;
+    bo.block_size = options.block_size;
+    bo.sigma = sigma;
+    bo.tolerance = 10 * options.tolerance;
+    BlockLanczosResult r = blockLanczosSmallest(C, M, k, bo);
+    if (!r.converged) {  // one retry with a wider block and a larger basis
+      bo.block_size *= 2;
+      bo.max_basis = std::min(n - bo.block_size, 6 * k + 8 * bo.block_size);
+      const std::string first = r.message;
+      r = blockLanczosSmallest(C, M, k, bo);
+      if (!r.converged)
+        throw Error(ErrorCode::kNumericalFailure,
+                    "the eigen-solver did not converge for k = " + std::to_string(k) + ": " +
+                        first + "; with block size " + std::to_string(bo.block_size) + ": " +
+                        r.message);
+    }
+    basis.values = std::move(r.values);
+    basis.vectors = std::move(r.vectors);
+    basis.operator_applications = r.solves;
+    basis.basis_size = r.basis_size;
+    basis.method = "block-lanczos";
   } else {
     ShiftInvertOp op(C, M);
-    const double sigma = options.shift / area;
     Spectra::SymEigsShiftSolver<ShiftInvertOp> solver(op, k, ncv, sigma);
     solver.init();
     solver.compute(Spectra::SortRule::LargestMagn, options.max_restarts, options.tolerance,
@@ -124,8 +147,8 @@ Eigenbasis computeEigenbasis(const Eigen::SparseMatrix<double>& C, const Eigen::
     basis.vectors = M.cwiseSqrt().cwiseInverse().asDiagonal() * solver.eigenvectors();
     basis.restarts = static_cast<int>(solver.num_iterations());
     basis.operator_applications = static_cast<int>(solver.num_operations());
-    basis.method = "lanczos-shift-invert";
-    // Spectra's SmallestAlge sort of the shifted-back values is ascending already; enforce.
+    basis.method = "spectra-lanczos";
+    // Sort ascending explicitly (Spectra's order is by the shifted values).
     std::vector<int> order(k);
     for (int i = 0; i < k; ++i) order[i] = i;
     std::sort(order.begin(), order.end(),

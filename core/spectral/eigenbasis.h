@@ -10,13 +10,21 @@
 
 namespace shape {
 
+enum class EigenSolver {
+  kBlockLanczos,  // our shift-invert block Lanczos with an inertia check (block_lanczos.h)
+  kSpectra,       // Spectra's shift-invert Lanczos over the same factorization (cross-check)
+};
+
 struct EigenOptions {
   int k = 150;                 // eigenpairs wanted (paper 150, authors' code 200); capped at n-1
   MassType mass = MassType::kBarycentric;  // lumped mass variant
   double shift = -0.01;        // shift-invert σ, for a unit-area mesh (scaled by 1/area)
-  int ncv = 0;                 // Krylov subspace size; 0 picks one from k (see eigenbasis.cpp)
-  int max_restarts = 1000;     // Lanczos restarts before giving up
-  double tolerance = 1e-10;    // relative Ritz-value tolerance of the Lanczos solver
+  EigenSolver solver = EigenSolver::kBlockLanczos;
+  int block_size = 6;          // block Lanczos block size (largest safe multiplicity)
+  int ncv = 0;                 // Spectra's Krylov subspace size; 0 = max(2k+1, k+40)
+  int max_restarts = 1000;     // Spectra's restarts before giving up
+  double tolerance = 1e-10;    // Spectra: relative Ritz-value tolerance; block Lanczos:
+                               // 10 x this bounds ‖Ty - θy‖ / θ
   int dense_below = 800;       // meshes with fewer vertices use a dense solver (exact, faster)
   double max_relative_residual = 1e-6;  // a larger residual is reported as a failure
 };
@@ -31,9 +39,10 @@ struct Eigenbasis {
   double max_residual = 0;   // max_l ‖Cφ_l - λ_l Mφ_l‖₂ (absolute, unit-area scale)
   double relative_residual = 0;     // max_l ‖Cφ_l - λ_l Mφ_l‖₂ / (‖C‖₁ ‖φ_l‖₂)
   double orthonormality_error = 0;  // max |ΦᵀMΦ - I|
-  std::string method;        // "dense" or "lanczos-shift-invert"
-  int restarts = 0;          // Lanczos restarts used (0 for dense)
-  int operator_applications = 0;
+  std::string method;        // "dense", "block-lanczos" or "spectra-lanczos"
+  int restarts = 0;          // Spectra's restarts (0 otherwise)
+  int operator_applications = 0;  // applications of (C - σM)^-1 (0 for dense)
+  int basis_size = 0;        // Krylov basis size (block Lanczos)
 
   int size() const { return static_cast<int>(values.size()); }
 };
