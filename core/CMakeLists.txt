@@ -11,7 +11,8 @@ add_library(shape_mesh
   mesh/repair_mesh.cpp
   mesh/decimate_mesh.cpp
   mesh/prepare_mesh.cpp
-  mesh/primitives.cpp)
+  mesh/primitives.cpp
+  mesh/write_mesh.cpp)
 target_link_libraries(shape_mesh PUBLIC shape_util Eigen3::Eigen PRIVATE OpenMeshCore OpenMeshTools)
 shape_warnings(shape_mesh)
 # OpenMesh's headers warn under -Wall with g++ 12; they are private to two files here.

@@ -1,1 +1,23 @@
+find_package(GTest CONFIG REQUIRED)
+include(GoogleTest)
 
+# One executable per layer keeps link time low on two cores.
+function(shape_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE SHAPE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  shape_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+shape_test(mesh_test mesh_test.cpp)
+target_link_libraries(mesh_test PRIVATE shape_mesh)
+shape_test(spectral_test spectral_test.cpp)
+target_link_libraries(spectral_test PRIVATE shape_descriptors)
+shape_test(descriptors_test descriptors_test.cpp)
+target_link_libraries(descriptors_test PRIVATE shape_descriptors)
+shape_test(describe_test describe_test.cpp)
+target_link_libraries(describe_test PRIVATE shape_client_commands)
+target_compile_definitions(describe_test PRIVATE SHAPE_CLIENT_BINARY="$<TARGET_FILE:shape-client>")
+add_dependencies(describe_test shape-client)

@@ -49,16 +49,34 @@ std::string lower(std::string s) {
   return s;
 }
 
-// Checks that an ASCII OBJ or OFF file's face indices are in range before OpenMesh sees
-// them: OpenMesh does not check, and an out-of-range index would read past its arrays.
-void checkAsciiIndices(const std::string& content, const std::string& format) {
+void checkFinite(const Eigen::Vector3d& p, size_t index) {
+  if (!p.allFinite())
+    throw Error(ErrorCode::kInvalidMesh, "vertex " + std::to_string(index) +
+                                             " has a non-finite coordinate (NaN or inf)");
+}
+
+Eigen::Vector3d parsePoint(const std::string& text) {
+  std::istringstream ps(text);
+  std::string a, b, c;
+  ps >> a >> b >> c;
+  return {std::strtod(a.c_str(), nullptr), std::strtod(b.c_str(), nullptr),
+          std::strtod(c.c_str(), nullptr)};
+}
+
+// Pre-parses an ASCII OBJ or OFF file: checks face indices (OpenMesh does not, and an
+// out-of-range index would read past its arrays) and coordinates, and returns the vertex
+// positions in double precision (OpenMesh parses these formats as float).
+std::vector<Eigen::Vector3d> preparseAscii(const std::string& content, const std::string& format) {
   std::istringstream in(content);
   std::string line;
+  std::vector<Eigen::Vector3d> points;
   if (format == "obj") {
     long vertices = 0;
     while (std::getline(in, line)) {
       if (line.size() > 1 && line[0] == 'v' && (line[1] == ' ' || line[1] == '\t')) {
         ++vertices;
+        points.push_back(parsePoint(line.substr(2)));
+        checkFinite(points.back(), points.size() - 1);
       } else if (line.size() > 1 && line[0] == 'f' && (line[1] == ' ' || line[1] == '\t')) {
         std::istringstream fs(line.substr(2));
         std::string corner;
@@ -100,7 +118,10 @@ void checkAsciiIndices(const std::string& content, const std::string& format) {
       throw Error(ErrorCode::kInvalidMesh,
                   "OFF file is truncated: it announces " + std::to_string(nv) + " vertices and " +
                       std::to_string(nf) + " faces but has fewer lines");
-    li += static_cast<size_t>(nv);
+    for (long v = 0; v < nv; ++v, ++li) {
+      points.push_back(parsePoint(lines[li]));
+      checkFinite(points.back(), points.size() - 1);
+    }
     for (long f = 0; f < nf; ++f, ++li) {
       std::istringstream fs(lines[li]);
       long corners = 0;
@@ -118,6 +139,7 @@ void checkAsciiIndices(const std::string& content, const std::string& format) {
       }
     }
   }
+  return points;
 }
 
 bool looksBinary(const std::string& bytes) {
@@ -167,7 +189,8 @@ Mesh readMeshFromBytes(const std::string& bytes, const std::string& format_in,
                 format_in.empty()
                     ? "cannot tell the mesh format from its content; name it (off, obj, ply, stl)"
                     : "unknown mesh format '" + format_in + "' (use off, obj, ply or stl)");
-  if (!looksBinary(bytes)) checkAsciiIndices(bytes, format);
+  std::vector<Eigen::Vector3d> exact;
+  if (!looksBinary(bytes)) exact = preparseAscii(bytes, format);
   if (format == "stl" && bytes.size() >= 84 && looksBinary(bytes)) {
     uint32_t count = 0;
     std::memcpy(&count, bytes.data() + 80, 4);
@@ -231,6 +254,9 @@ Mesh readMeshFromBytes(const std::string& bytes, const std::string& format_in,
     const auto& p = pm.point(vh);
     mesh.V.row(vh.idx()) << p[0], p[1], p[2];
   }
+  // OpenMesh keeps the file's vertex order: restore full precision where we parsed it.
+  if (!exact.empty() && exact.size() == pm.n_vertices())
+    for (size_t v = 0; v < exact.size(); ++v) mesh.V.row(static_cast<Eigen::Index>(v)) = exact[v];
   std::vector<Eigen::Vector3i> tris;
   tris.reserve(pm.n_faces() * 2);
   std::vector<int> corners;

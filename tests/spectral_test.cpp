@@ -1,0 +1,193 @@
+// The Laplace–Beltrami operator and eigenbasis: operator properties, the sphere's known
+// spectrum, agreement of two solvers, invariances, and independent reference values.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "descriptors/hks.h"
+#include "mesh/prepare_mesh.h"
+#include "mesh/primitives.h"
+#include "spectral/block_lanczos.h"
+#include "spectral/eigenbasis.h"
+#include "spectral/laplacian.h"
+#include "test_util.h"
+#include "util/error.h"
+
+namespace shape {
+namespace {
+
+Mesh unitArea(Mesh m) {
+  normalizeArea(m);
+  return m;
+}
+
+TEST(Laplacian, StiffnessAndMassProperties) {
+  for (const Mesh& m : {unitArea(icosphere(3)), unitArea(torus(1.0, 0.3, 30, 14)), grid(9, 7)}) {
+    const Eigen::SparseMatrix<double> C = cotanStiffness(m);
+    const Eigen::VectorXd ones = Eigen::VectorXd::Ones(m.numVertices());
+    EXPECT_LT((C * ones).cwiseAbs().maxCoeff(), 1e-10);
+    const Eigen::SparseMatrix<double> Ct = C.transpose();
+    EXPECT_LT((Eigen::MatrixXd(C) - Eigen::MatrixXd(Ct)).cwiseAbs().maxCoeff(), 1e-14);
+    for (MassType t : {MassType::kBarycentric, MassType::kMixedVoronoi}) {
+      const Eigen::VectorXd M = lumpedMass(m, t);
+      EXPECT_GT(M.minCoeff(), 0);
+      EXPECT_NEAR(M.sum(), surfaceArea(m), 1e-12);
+    }
+    // Positive semi-definite: xᵀCx >= 0 for random x.
+    const Eigen::VectorXd x = Eigen::VectorXd::Random(m.numVertices());
+    EXPECT_GE(x.dot(C * x), 0);
+  }
+}
+
+TEST(Eigenbasis, UnitAreaSphereMatchesSphericalHarmonics) {
+  // λ_l = l(l+1)/r² with multiplicity 2l+1; unit area gives r² = 1/(4π).
+  const Mesh s = unitArea(icosphere(5));
+  ASSERT_GE(s.numVertices(), 10000);
+  EigenOptions o;
+  o.k = 36;
+  const Eigenbasis b = computeEigenbasis(s, o);
+  ASSERT_EQ(b.size(), 36);
+  int idx = 0;
+  for (int l = 0; l <= 5; ++l) {
+    const double expected = 4 * M_PI * l * (l + 1);
+    for (int c = 0; c < 2 * l + 1; ++c, ++idx) {
+      if (l == 0)
+        EXPECT_NEAR(b.values[idx], 0.0, 1e-8);
+      else
+        EXPECT_NEAR(b.values[idx], expected, 0.01 * expected) << "l = " << l << ", copy " << c;
+    }
+  }
+  EXPECT_LT(b.relative_residual, 1e-8);
+  EXPECT_LT(b.orthonormality_error, 1e-8);
+}
+
+TEST(Eigenbasis, ResidualsOrderAndConstantPair) {
+  const Mesh t = unitArea(torus(1.0, 0.35, 48, 24));  // 1,152 vertices: the Lanczos path
+  EigenOptions o;
+  o.k = 60;
+  const Eigenbasis b = computeEigenbasis(t, o);
+  EXPECT_EQ(b.method, "block-lanczos");
+  for (int l = 1; l < b.size(); ++l) EXPECT_LE(b.values[l - 1], b.values[l]);
+  EXPECT_NEAR(b.values[0], 0.0, 1e-8);
+  EXPECT_GT(b.values[1], 1e-3);
+  // φ_1 is constant, of M-norm 1: ±1/sqrt(area) = ±1.
+  EXPECT_NEAR(b.vectors.col(0).cwiseAbs().minCoeff(), 1.0, 1e-6);
+  EXPECT_NEAR(b.vectors.col(0).cwiseAbs().maxCoeff(), 1.0, 1e-6);
+  EXPECT_LT(b.relative_residual, 1e-8);
+  EXPECT_LT(b.orthonormality_error, 1e-8);
+  // Residuals computed independently of the solver's own report.
+  const auto C = cotanStiffness(t);
+  const auto M = lumpedMass(t);
+  for (int l = 0; l < b.size(); ++l) {
+    const Eigen::VectorXd r = C * b.vectors.col(l) - b.values[l] * M.cwiseProduct(b.vectors.col(l));
+    EXPECT_LT(r.norm(), 1e-6 * std::max(1.0, b.values[l]));
+  }
+}
+
+TEST(Eigenbasis, BlockLanczosSpectraAndDenseAgree) {
+  const Mesh t = unitArea(torus(1.0, 0.3, 40, 24));  // 960 vertices, repeated eigenvalues
+  EigenOptions o;
+  o.k = 80;
+  o.solver = EigenSolver::kBlockLanczos;
+  const Eigenbasis a = computeEigenbasis(t, o);
+  o.solver = EigenSolver::kSpectra;
+  const Eigenbasis b = computeEigenbasis(t, o);
+  o.dense_below = 100000;
+  const Eigenbasis d = computeEigenbasis(t, o);
+  ASSERT_EQ(a.method, "block-lanczos");
+  ASSERT_EQ(b.method, "spectra-lanczos");
+  ASSERT_EQ(d.method, "dense");
+  for (int l = 0; l < o.k; ++l) {
+    EXPECT_NEAR(a.values[l], d.values[l], 1e-8 * std::max(1.0, d.values[l])) << l;
+    EXPECT_NEAR(b.values[l], d.values[l], 1e-8 * std::max(1.0, d.values[l])) << l;
+  }
+}
+
+TEST(Eigenbasis, InertiaCountCatchesAMissedEigenvalue) {
+  // With block size 1 and a tiny basis the solver cannot see every copy of the torus's
+  // repeated eigenvalues; the inertia check must say so rather than return a gap.
+  const Mesh t = unitArea(torus(1.0, 0.3, 40, 24));
+  const auto C = cotanStiffness(t);
+  const auto M = lumpedMass(t);
+  BlockLanczosOptions o;
+  o.block_size = 1;
+  o.sigma = -0.01;
+  o.tolerance = 1e-3;
+  o.max_basis = 60;
+  const BlockLanczosResult r = blockLanczosSmallest(C, M, 40, o);
+  EXPECT_FALSE(r.converged);
+  EXPECT_FALSE(r.message.empty());
+}
+
+TEST(Eigenbasis, ScaleInvariantAfterNormalisation) {
+  const Mesh base = icosphere(3);
+  std::vector<Eigen::VectorXd> spectra;
+  for (double s : {1e-8, 1.0, 1e8}) {
+    Mesh m = base;
+    m.V *= s;
+    const PreparedMesh p = prepareMesh(m);
+    EigenOptions o;
+    o.k = 20;
+    spectra.push_back(computeEigenbasis(p.mesh, o).values);
+  }
+  for (int l = 1; l < 20; ++l) {
+    EXPECT_NEAR(spectra[0][l], spectra[1][l], 1e-7 * spectra[1][l]);
+    EXPECT_NEAR(spectra[2][l], spectra[1][l], 1e-7 * spectra[1][l]);
+  }
+}
+
+TEST(Eigenbasis, KIsCappedAndBadArgumentsThrow) {
+  const Mesh t = unitArea(icosphere(0));  // 12 vertices
+  EigenOptions o;
+  o.k = 150;
+  EXPECT_EQ(computeEigenbasis(t, o).size(), 11);
+  o.k = 0;
+  EXPECT_THROW(computeEigenbasis(t, o), Error);
+}
+
+// ../shared/reference/*.json: eigenvalues and HKS of real SHREC meshes from scipy.
+TEST(Reference, EigenvaluesAndHksMatchIndependentCode) {
+  const auto shared = test::sharedDir();
+  const auto ref_dir = shared.empty() ? shared : shared / "reference";
+  if (ref_dir.empty() || !std::filesystem::exists(ref_dir) || test::shrecDir().empty())
+    GTEST_SKIP() << "../shared/reference or ../shared/data/shrec11-simplified is absent";
+  int checked = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(ref_dir)) {
+    if (entry.path().extension() != ".json") continue;
+    nlohmann::json j;
+    std::ifstream(entry.path()) >> j;
+    SCOPED_TRACE(entry.path().filename().string());
+    const PreparedMesh p =
+        loadMesh((test::shrecDir() / "meshes" / j["mesh"].get<std::string>()).string());
+    EXPECT_EQ(p.mesh.numVertices(), j["vertices"].get<int>());
+    EXPECT_NEAR(p.original_area, j["area_before_normalization"].get<double>(), 1e-9);
+    const auto ref = j["eigenvalues"].get<std::vector<double>>();
+    EigenOptions o;
+    o.k = static_cast<int>(ref.size());
+    for (int config = 0; config < 3; ++config) {  // dense, block Lanczos, Spectra
+      o.dense_below = config == 0 ? 100000 : 0;
+      o.solver = config == 2 ? EigenSolver::kSpectra : EigenSolver::kBlockLanczos;
+      const Eigenbasis b = computeEigenbasis(p.mesh, o);
+      SCOPED_TRACE(b.method);
+      for (size_t l = 1; l < ref.size(); ++l)
+        EXPECT_NEAR(b.values[static_cast<int>(l)], ref[l], 1e-6 * ref[l]) << "l = " << l;
+      EXPECT_NEAR(b.values[0], 0.0, 1e-8);
+      const auto verts = j["hks_vertices"].get<std::vector<int>>();
+      for (const auto& [tkey, values] : j["hks"].items()) {
+        HksOptions ho;
+        ho.times = {std::stod(tkey)};
+        const Eigen::MatrixXd h = hks(b, ho);
+        const auto want = values.get<std::vector<double>>();
+        for (size_t i = 0; i < verts.size(); ++i)
+          EXPECT_NEAR(h(verts[i], 0), want[i], 1e-6 * want[i]) << "t " << tkey << " v " << verts[i];
+      }
+    }
+    ++checked;
+  }
+  EXPECT_GT(checked, 0);
+}
+
+}  // namespace
+}  // namespace shape

@@ -1,0 +1,122 @@
+// Helpers shared by the test files: temporary folders, the shared data path, rigid motions,
+// and writers for formats the product does not write (binary STL and PLY).
+#pragma once
+
+#include <Eigen/Geometry>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+
+#include "mesh/mesh.h"
+
+namespace shape::test {
+
+// ../shared next to the repository, or "" when absent.
+inline std::filesystem::path sharedDir() {
+  const std::filesystem::path p = std::filesystem::path(SHAPE_SOURCE_DIR) / ".." / "shared";
+  return std::filesystem::exists(p) ? std::filesystem::canonical(p) : std::filesystem::path();
+}
+
+inline std::filesystem::path shrecDir() {
+  const auto s = sharedDir();
+  if (s.empty()) return {};
+  const auto d = s / "data" / "shrec11-simplified";
+  return std::filesystem::exists(d / "meshes") ? d : std::filesystem::path();
+}
+
+// A fresh folder under the system temp dir, removed when the object dies.
+class TempDir {
+ public:
+  explicit TempDir(const std::string& tag) {
+    std::random_device rd;
+    path_ = std::filesystem::temp_directory_path() /
+            ("shape-test-" + tag + "-" + std::to_string(rd()));
+    std::filesystem::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  std::string file(const std::string& name) const { return (path_ / name).string(); }
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+inline void writeText(const std::string& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary) << text;
+}
+
+// A random rotation (seeded), for invariance tests.
+inline Eigen::Matrix3d randomRotation(unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n;
+  Eigen::Quaterniond q(n(rng), n(rng), n(rng), n(rng));
+  return q.normalized().toRotationMatrix();
+}
+
+// Applies x -> s R x + t to every vertex.
+inline Mesh rigidScaled(const Mesh& m, const Eigen::Matrix3d& R, double s,
+                        const Eigen::RowVector3d& t) {
+  Mesh out = m;
+  out.V = (s * (m.V * R.transpose())).rowwise() + t;
+  return out;
+}
+
+// The mesh with its vertices reordered: new vertex i is old vertex perm[i].
+inline Mesh permuted(const Mesh& m, const std::vector<int>& perm) {
+  Mesh out = m;
+  std::vector<int> inv(perm.size());
+  for (size_t i = 0; i < perm.size(); ++i) inv[perm[i]] = static_cast<int>(i);
+  for (size_t i = 0; i < perm.size(); ++i) out.V.row(static_cast<Eigen::Index>(i)) = m.V.row(perm[i]);
+  for (int f = 0; f < m.numFaces(); ++f)
+    for (int c = 0; c < 3; ++c) out.F(f, c) = inv[m.F(f, c)];
+  return out;
+}
+
+inline std::vector<int> randomPermutation(int n, unsigned seed) {
+  std::vector<int> p(n);
+  for (int i = 0; i < n; ++i) p[i] = i;
+  std::shuffle(p.begin(), p.end(), std::mt19937(seed));
+  return p;
+}
+
+inline void writeBinaryStl(const std::string& path, const Mesh& m) {
+  std::ofstream o(path, std::ios::binary);
+  char header[80] = {0};
+  o.write(header, 80);
+  const uint32_t n = static_cast<uint32_t>(m.numFaces());
+  o.write(reinterpret_cast<const char*>(&n), 4);
+  for (int f = 0; f < m.numFaces(); ++f) {
+    float buf[12] = {0};
+    for (int c = 0; c < 3; ++c)
+      for (int d = 0; d < 3; ++d) buf[3 + 3 * c + d] = static_cast<float>(m.V(m.F(f, c), d));
+    o.write(reinterpret_cast<const char*>(buf), 48);
+    const uint16_t attr = 0;
+    o.write(reinterpret_cast<const char*>(&attr), 2);
+  }
+}
+
+inline void writeBinaryPly(const std::string& path, const Mesh& m) {
+  std::ofstream o(path, std::ios::binary);
+  o << "ply\nformat binary_little_endian 1.0\nelement vertex " << m.numVertices()
+    << "\nproperty float x\nproperty float y\nproperty float z\nelement face " << m.numFaces()
+    << "\nproperty list uchar int vertex_indices\nend_header\n";
+  for (int v = 0; v < m.numVertices(); ++v)
+    for (int d = 0; d < 3; ++d) {
+      const float x = static_cast<float>(m.V(v, d));
+      o.write(reinterpret_cast<const char*>(&x), 4);
+    }
+  for (int f = 0; f < m.numFaces(); ++f) {
+    const unsigned char three = 3;
+    o.write(reinterpret_cast<const char*>(&three), 1);
+    for (int c = 0; c < 3; ++c) {
+      const int32_t i = m.F(f, c);
+      o.write(reinterpret_cast<const char*>(&i), 4);
+    }
+  }
+}
+
+}  // namespace shape::test
