@@ -21,7 +21,8 @@ find_package(nlohmann_json 3 CONFIG REQUIRED)
 
 # Warnings per target, never global.
 function(shape_warnings target)
-  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic)
+  # -Wuse-after-free: a g++ 12 false positive inside Eigen's aligned_free.
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wno-use-after-free)
 endfunction()
 
 add_subdirectory(core)

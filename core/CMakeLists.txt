@@ -1,5 +1,5 @@
 # One library per layer; each depends only on the layers below it:
-# util -> mesh -> spectral -> descriptors.
+# util -> mesh -> spectral -> descriptors -> bof -> retrieval.
 
 add_library(shape_util util/error.cpp)
 target_include_directories(shape_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -36,3 +36,18 @@ add_library(shape_descriptors
   descriptors/descriptor.cpp)
 target_link_libraries(shape_descriptors PUBLIC shape_spectral PRIVATE OpenMP::OpenMP_CXX)
 shape_warnings(shape_descriptors)
+
+add_library(shape_bof
+  bof/kmeans.cpp
+  bof/vocabulary.cpp
+  bof/pyramid.cpp)
+target_link_libraries(shape_bof PUBLIC shape_util Eigen3::Eigen PRIVATE OpenMP::OpenMP_CXX)
+shape_warnings(shape_bof)
+
+add_library(shape_retrieval
+  retrieval/measures.cpp
+  retrieval/dataset.cpp
+  retrieval/spectrum_cache.cpp
+  retrieval/pipeline.cpp)
+target_link_libraries(shape_retrieval PUBLIC shape_descriptors shape_bof PRIVATE OpenMP::OpenMP_CXX)
+shape_warnings(shape_retrieval)

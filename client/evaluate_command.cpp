@@ -1,0 +1,122 @@
+#include "evaluate_command.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <iomanip>
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <sstream>
+
+#include "util/error.h"
+
+namespace shape {
+namespace {
+
+nlohmann::json scoresJson(const Scores& s) {
+  return {{"NN", s.nn}, {"FT", s.ft}, {"ST", s.st}, {"E", s.e}, {"DCG", s.dcg}};
+}
+
+void printRow(std::ostream& out, const std::string& name, const Scores& s) {
+  out << std::left << std::setw(16) << name << std::right << std::fixed << std::setprecision(4)
+      << std::setw(8) << s.nn << std::setw(8) << s.ft << std::setw(8) << s.st << std::setw(8)
+      << s.e << std::setw(8) << s.dcg << "\n";
+}
+
+}  // namespace
+
+std::string precisionRecallSvg(const RetrievalReport& report, const std::string& title) {
+  const int W = 480, H = 400, L = 60, T = 40, S = 300;  // plot square S x S at (L, T)
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(2);
+  s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << W << "\" height=\"" << H
+    << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
+    << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+    << "<text x=\"" << W / 2 << "\" y=\"22\" text-anchor=\"middle\" font-size=\"14\">" << title
+    << "</text>\n";
+  for (int i = 0; i <= 10; ++i) {
+    const double x = L + S * i / 10.0, y = T + S - S * i / 10.0;
+    s << "<line x1=\"" << x << "\" y1=\"" << T << "\" x2=\"" << x << "\" y2=\"" << T + S
+      << "\" stroke=\"#ddd\"/>\n<line x1=\"" << L << "\" y1=\"" << y << "\" x2=\"" << L + S
+      << "\" y2=\"" << y << "\" stroke=\"#ddd\"/>\n";
+    if (i % 2 == 0)
+      s << "<text x=\"" << x << "\" y=\"" << T + S + 16 << "\" text-anchor=\"middle\">"
+        << i / 10.0 << "</text>\n<text x=\"" << L - 8 << "\" y=\"" << y + 4
+        << "\" text-anchor=\"end\">" << i / 10.0 << "</text>\n";
+  }
+  s << "<rect x=\"" << L << "\" y=\"" << T << "\" width=\"" << S << "\" height=\"" << S
+    << "\" fill=\"none\" stroke=\"black\"/>\n"
+    << "<text x=\"" << L + S / 2 << "\" y=\"" << T + S + 36
+    << "\" text-anchor=\"middle\">recall</text>\n"
+    << "<text x=\"18\" y=\"" << T + S / 2 << "\" text-anchor=\"middle\" transform=\"rotate(-90 18 "
+    << T + S / 2 << ")\">precision</text>\n<polyline fill=\"none\" stroke=\"#c0392b\" "
+    << "stroke-width=\"2\" points=\"";
+  for (size_t i = 0; i < report.recall.size(); ++i)
+    s << L + S * report.recall[i] << "," << T + S - S * report.precision[i] << " ";
+  s << "\"/>\n";
+  for (size_t i = 0; i < report.recall.size(); ++i)
+    s << "<circle cx=\"" << L + S * report.recall[i] << "\" cy=\""
+      << T + S - S * report.precision[i] << "\" r=\"2.5\" fill=\"#c0392b\"/>\n";
+  s << "</svg>\n";
+  return s.str();
+}
+
+int runEvaluate(const EvaluateArgs& args, std::ostream& out, std::ostream& err) {
+  try {
+    const Dataset ds = readDataset(args.dataset, args.labels);
+    const SpectrumCache cache(args.no_cache ? ""
+                              : args.cache_dir.empty() ? SpectrumCache::defaultDir()
+                                                       : args.cache_dir);
+    const bool bar = args.progress && isatty(STDERR_FILENO);
+    ProgressFn progress;
+    if (bar)
+      progress = [&](const std::string& stage, int done, int total) {
+        const int width = 30, filled = total ? width * done / total : width;
+        std::fprintf(stderr, "\r%-12s [%s%s] %d/%d", stage.c_str(), std::string(filled, '#').c_str(),
+                     std::string(width - filled, ' ').c_str(), done, total);
+        if (done == total) std::fprintf(stderr, "\n");
+        std::fflush(stderr);
+      };
+    const EvaluationResult r = evaluateDataset(ds, args.options, cache, progress);
+    if (!args.plot_svg.empty()) {
+      std::ofstream svg(args.plot_svg);
+      svg << precisionRecallSvg(r.report, "Precision-recall, " + std::to_string(r.shapes) +
+                                              " shapes, DCG " + std::to_string(r.report.overall.dcg));
+      if (!svg) throw Error(ErrorCode::kIo, "cannot write '" + args.plot_svg + "'");
+    }
+    if (args.json) {
+      nlohmann::json j = scoresJson(r.report.overall);
+      j["shapes"] = r.shapes;
+      j["classes"] = ds.classes.size();
+      j["options"] = describeOptions(args.options);
+      j["cache_hits"] = r.cache_hits;
+      for (const auto& [cls, s] : r.report.per_class) j["per_class"][cls] = scoresJson(s);
+      j["precision_recall"] = {{"recall", r.report.recall}, {"precision", r.report.precision}};
+      j["seconds"] = r.seconds;
+      j["vocabulary"] = {{"size", r.vocabulary.size()}, {"s", r.vocabulary.s},
+                         {"samples", r.vocabulary.samples}};
+      out << j.dump(2) << "\n";
+      return 0;
+    }
+    out << ds.root << ": " << r.shapes << " shapes, " << ds.classes.size() << " classes ("
+        << ds.label_source << ")\n"
+        << describeOptions(args.options) << "\n\n";
+    out << std::left << std::setw(16) << "class" << std::right << std::setw(8) << "NN"
+        << std::setw(8) << "FT" << std::setw(8) << "ST" << std::setw(8) << "E" << std::setw(8)
+        << "DCG" << "\n";
+    for (const auto& [cls, s] : r.report.per_class) printRow(out, cls, s);
+    out << std::string(56, '-') << "\n";
+    printRow(out, "overall", r.report.overall);
+    out << "\nseconds:";
+    for (const auto& [stage, s] : r.seconds)
+      out << " " << stage << " " << std::setprecision(3) << s;
+    out << " (cache hits " << r.cache_hits << "/" << r.shapes << ")\n";
+    return 0;
+  } catch (const Error& e) {
+    err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace shape

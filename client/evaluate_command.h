@@ -1,0 +1,29 @@
+// `shape-client evaluate DATASET --local`: the SHREC-style evaluation in-process, with the
+// table, JSON and a precision-recall SVG. The logic lives here so tests call it directly.
+#pragma once
+
+#include <iosfwd>
+#include <string>
+
+#include "retrieval/pipeline.h"
+
+namespace shape {
+
+struct EvaluateArgs {
+  std::string dataset;
+  std::string labels;      // explicit labels.tsv / .cla (else found in the folder)
+  RetrievalOptions options;
+  std::string cache_dir;   // "" = SpectrumCache::defaultDir()
+  bool no_cache = false;
+  bool json = false;
+  std::string plot_svg;    // write the precision-recall curve here when non-empty
+  bool progress = true;    // a progress bar on stderr when it is a terminal
+};
+
+// Exit code: 0 on success, 1 on an error (printed to err with its code name).
+int runEvaluate(const EvaluateArgs& args, std::ostream& out, std::ostream& err);
+
+// The precision-recall curve as a standalone SVG document.
+std::string precisionRecallSvg(const RetrievalReport& report, const std::string& title);
+
+}  // namespace shape

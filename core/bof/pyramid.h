@@ -1,0 +1,57 @@
+// Intrinsic spatial pyramid matching (ISPM, SPEC §4): histograms of codes over partitions of
+// the surface by rank quantiles of φ_2, and the flip-aware distance between two pyramids.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+namespace shape {
+
+enum class Combine {
+  kSingle,  // the finest level L alone
+  kSum,     // Σ_l B_l
+  kSpm,     // spatial-pyramid weights: 2^-L B_0 + Σ_{l=1..L} 2^-(L-l+1) B_l
+};
+
+enum class HistogramDistance { kL1, kL2, kChi2 };
+
+struct PyramidOptions {
+  int levels = 0;                                    // L: levels 0..L, 2^l partitions each
+  Combine combine = Combine::kSpm;
+  HistogramDistance distance = HistogramDistance::kL2;  // the per-level metric (SPEC: L2)
+};
+
+// Layout of a pyramid vector: level 0 (1 partition), level 1 (2), ..., level L (2^L); each
+// partition `words` entries. Length words * (2^(L+1) - 1).
+int pyramidLength(int words, int levels);
+
+// Builds the pyramid of one shape from its #V by words codes and φ_2 (#V). Vertices are
+// ranked by φ_2 (ties by index); the rank interval [r, r+1) of each vertex is spread over
+// the partitions it overlaps in proportion, so partitions hold exactly #V / 2^l vertices and
+// negating φ_2 maps partition p to 2^l - 1 - p exactly. `weights` (optional, #V) weights each
+// vertex's codes (area weighting). Each partition's histogram is L1-normalized; with
+// levels >= 1 the whole vector is then L2-normalized (SPEC §4); with levels = 0 it stays the
+// L1-normalized bag of features (SPEC §3).
+Eigen::VectorXd buildPyramid(const Eigen::MatrixXd& codes, const Eigen::VectorXd& phi2,
+                             int levels, const Eigen::VectorXd* weights = nullptr);
+
+// B_l for l = 0..levels: the chosen metric between level l of a and b, the smaller of the two
+// orientations of b's partitions (level 0 has one).
+std::vector<double> levelDistances(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
+                                   int words, const PyramidOptions& options);
+
+// The combined distance of levelDistances().
+double pyramidDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+                       const PyramidOptions& options);
+
+// Distance between two vectors in the chosen metric (χ²: Σ (a-b)²/(a+b), zero terms skipped).
+double vectorDistance(const Eigen::Ref<const Eigen::VectorXd>& a,
+                      const Eigen::Ref<const Eigen::VectorXd>& b, HistogramDistance metric);
+
+Combine parseCombine(const std::string& name);             // single, sum, spm
+HistogramDistance parseHistogramDistance(const std::string& name);  // l1, l2, chi2
+const char* combineName(Combine c);
+const char* histogramDistanceName(HistogramDistance d);
+
+}  // namespace shape

@@ -1,0 +1,170 @@
+#include "bof/vocabulary.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "bof/kmeans.h"
+#include "util/error.h"
+
+namespace shape {
+
+Eigen::MatrixXd normalizeRows(const Eigen::MatrixXd& X) {
+  Eigen::MatrixXd Y = X;
+  for (Eigen::Index i = 0; i < Y.rows(); ++i) {
+    const double n = Y.row(i).norm();
+    if (n > 0) Y.row(i) /= n;
+  }
+  return Y;
+}
+
+Vocabulary trainVocabulary(const std::vector<Eigen::MatrixXd>& descriptors,
+                           const VocabularyOptions& options) {
+  if (descriptors.empty())
+    throw Error(ErrorCode::kInvalidArgument, "a vocabulary needs at least one training shape");
+  const Eigen::Index d = descriptors[0].cols();
+  const int per_shape =
+      std::max(1, options.max_samples / static_cast<int>(descriptors.size()));
+  std::vector<Eigen::Index> counts;
+  Eigen::Index total = 0;
+  for (const auto& D : descriptors) {
+    if (D.cols() != d)
+      throw Error(ErrorCode::kInvalidArgument, "training descriptors have different widths");
+    counts.push_back(std::min<Eigen::Index>(D.rows(), per_shape));
+    total += counts.back();
+  }
+  Eigen::MatrixXd X(total, d);
+  Eigen::Index row = 0;
+  for (size_t s = 0; s < descriptors.size(); ++s) {
+    const Eigen::MatrixXd N = normalizeRows(descriptors[s]);
+    for (Eigen::Index i = 0; i < counts[s]; ++i)  // evenly spaced rows
+      X.row(row++) = N.row(i * N.rows() / counts[s]);
+  }
+  KMeansOptions ko;
+  ko.k = options.size;
+  ko.restarts = options.restarts;
+  ko.max_iterations = options.max_iterations;
+  ko.seed = options.seed;
+  const KMeansResult km = kmeans(X, ko);
+  Vocabulary v;
+  v.words = km.centers;
+  v.options = options;
+  v.samples = static_cast<int>(total);
+  v.inertia = km.inertia;
+  std::vector<double> nearest(static_cast<size_t>(total));
+  const Eigen::MatrixXd D2 = squaredDistances(v.words, X);  // words by samples
+  for (Eigen::Index i = 0; i < total; ++i) nearest[i] = std::sqrt(D2.col(i).minCoeff());
+  std::nth_element(nearest.begin(), nearest.begin() + nearest.size() / 2, nearest.end());
+  v.s = 2 * nearest[nearest.size() / 2];
+  if (!(v.s > 0)) v.s = 1e-12;  // every sample sits on a word: soft coding degenerates to hard
+  return v;
+}
+
+Eigen::MatrixXd encode(const Eigen::MatrixXd& normalized, const Vocabulary& vocabulary,
+                       Coding coding) {
+  if (normalized.cols() != vocabulary.dimension())
+    throw Error(ErrorCode::kInvalidArgument,
+                "descriptor width " + std::to_string(normalized.cols()) +
+                    " does not match the vocabulary's " +
+                    std::to_string(vocabulary.dimension()));
+  const Eigen::MatrixXd D2 = squaredDistances(normalized, vocabulary.words);
+  Eigen::MatrixXd codes = Eigen::MatrixXd::Zero(normalized.rows(), vocabulary.size());
+  if (coding == Coding::kHard) {
+    for (Eigen::Index i = 0; i < D2.rows(); ++i) {
+      Eigen::Index j;
+      D2.row(i).minCoeff(&j);
+      codes(i, j) = 1;
+    }
+    return codes;
+  }
+  const double s2 = 2 * vocabulary.s * vocabulary.s;
+  codes = (-D2.array() / s2).exp().matrix();
+  if (coding == Coding::kUncertainty) {
+    for (Eigen::Index i = 0; i < codes.rows(); ++i) {
+      const double sum = codes.row(i).sum();
+      if (sum > 0) {
+        codes.row(i) /= sum;
+      } else {  // far from every word: fall back to the nearest
+        Eigen::Index j;
+        D2.row(i).minCoeff(&j);
+        codes(i, j) = 1;
+      }
+    }
+  }
+  return codes;
+}
+
+Coding parseCoding(const std::string& name) {
+  if (name == "hard") return Coding::kHard;
+  if (name == "soft") return Coding::kSoft;
+  if (name == "uncertainty") return Coding::kUncertainty;
+  throw Error(ErrorCode::kInvalidArgument,
+              "unknown coding '" + name + "' (use hard, soft or uncertainty)");
+}
+
+const char* codingName(Coding coding) {
+  switch (coding) {
+    case Coding::kHard: return "hard";
+    case Coding::kSoft: return "soft";
+    case Coding::kUncertainty: return "uncertainty";
+  }
+  return "soft";
+}
+
+void saveVocabulary(const std::string& path, const Vocabulary& v) {
+  std::ofstream o(path);
+  if (!o) throw Error(ErrorCode::kIo, "cannot write vocabulary '" + path + "'");
+  o.precision(17);
+  o << "shape-vocabulary 1\n"
+    << "size " << v.options.size << "\nrestarts " << v.options.restarts << "\nmax_iterations "
+    << v.options.max_iterations << "\nmax_samples " << v.options.max_samples << "\nseed "
+    << v.options.seed << "\nsamples " << v.samples << "\ninertia " << v.inertia << "\ns " << v.s
+    << "\ndescriptor " << v.descriptor << "\nwords " << v.words.rows() << ' ' << v.words.cols()
+    << '\n';
+  for (Eigen::Index i = 0; i < v.words.rows(); ++i) {
+    for (Eigen::Index j = 0; j < v.words.cols(); ++j) o << (j ? " " : "") << v.words(i, j);
+    o << '\n';
+  }
+  if (!o) throw Error(ErrorCode::kIo, "writing vocabulary '" + path + "' failed");
+}
+
+Vocabulary loadVocabulary(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(ErrorCode::kIo, "cannot open vocabulary '" + path + "'");
+  auto bad = [&](const std::string& why) {
+    return Error(ErrorCode::kInvalidArgument, "vocabulary '" + path + "' is malformed: " + why);
+  };
+  std::string line, key;
+  if (!std::getline(in, line) || line != "shape-vocabulary 1") throw bad("wrong header");
+  Vocabulary v;
+  while (std::getline(in, line)) {
+    std::istringstream ls(line);
+    ls >> key;
+    if (key == "size") ls >> v.options.size;
+    else if (key == "restarts") ls >> v.options.restarts;
+    else if (key == "max_iterations") ls >> v.options.max_iterations;
+    else if (key == "max_samples") ls >> v.options.max_samples;
+    else if (key == "seed") ls >> v.options.seed;
+    else if (key == "samples") ls >> v.samples;
+    else if (key == "inertia") ls >> v.inertia;
+    else if (key == "s") ls >> v.s;
+    else if (key == "descriptor") std::getline(ls >> std::ws, v.descriptor);
+    else if (key == "words") {
+      Eigen::Index r = 0, c = 0;
+      if (!(ls >> r >> c) || r < 1 || c < 1 || r > 1000000 || c > 100000) throw bad("word count");
+      v.words.resize(r, c);
+      for (Eigen::Index i = 0; i < r * c; ++i)
+        if (!(in >> v.words(i / c, i % c))) throw bad("truncated words");
+      if (!v.words.allFinite()) throw bad("non-finite word");
+      if (!(v.s > 0)) throw bad("s must be positive");
+      return v;
+    } else {
+      throw bad("unknown key '" + key + "'");
+    }
+    if (ls.fail()) throw bad("bad value for '" + key + "'");
+  }
+  throw bad("no words");
+}
+
+}  // namespace shape

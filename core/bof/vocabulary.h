@@ -1,0 +1,58 @@
+// The visual vocabulary of the bag of features (SPEC §3): k-means words over descriptors
+// sampled evenly from the training shapes, the kernel-codebook scale s, and the codings.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+namespace shape {
+
+enum class Coding {
+  kHard,         // 1 for the nearest word
+  kSoft,         // kernel codebook: exp(-‖x - w‖² / 2s²) for every word (authors' default)
+  kUncertainty,  // the kernel codebook divided by its sum over the words
+};
+
+struct VocabularyOptions {
+  int size = 48;             // number of words (paper 32, authors' code 48)
+  int restarts = 5;          // k-means restarts, lowest inertia kept
+  int max_iterations = 100;  // Lloyd iterations per restart
+  int max_samples = 100000;  // descriptors sampled for training (evenly per shape)
+  unsigned seed = 1;         // k-means++ seed
+};
+
+struct Vocabulary {
+  Eigen::MatrixXd words;     // size by d, in the space of row-L2-normalized descriptors
+  double s = 0;              // kernel-codebook scale: 2 x median distance to the nearest word
+  VocabularyOptions options; // what made it
+  std::string descriptor;    // description of the descriptor it was trained on (free text)
+  int samples = 0;           // descriptors it was trained on
+  double inertia = 0;        // k-means inertia of the winning run
+
+  int size() const { return static_cast<int>(words.rows()); }
+  int dimension() const { return static_cast<int>(words.cols()); }
+};
+
+// Each row divided by its L2 norm (rows of norm 0 stay 0). SPEC §3: before coding.
+Eigen::MatrixXd normalizeRows(const Eigen::MatrixXd& X);
+
+// Trains on the rows of each shape's descriptor matrix (all of the same width); rows are
+// L2-normalized here. Throws Error(kInvalidArgument) for empty input or mismatched widths.
+Vocabulary trainVocabulary(const std::vector<Eigen::MatrixXd>& descriptors,
+                           const VocabularyOptions& options = {});
+
+// #V by size codes of already row-normalized descriptors.
+Eigen::MatrixXd encode(const Eigen::MatrixXd& normalized, const Vocabulary& vocabulary,
+                       Coding coding);
+
+// "hard", "soft", "uncertainty"; throws Error(kInvalidArgument) otherwise.
+Coding parseCoding(const std::string& name);
+const char* codingName(Coding coding);
+
+// A text file with every option, s and the words at full precision. save throws Error(kIo);
+// load throws Error(kIo) or Error(kInvalidArgument) for a malformed file.
+void saveVocabulary(const std::string& path, const Vocabulary& vocabulary);
+Vocabulary loadVocabulary(const std::string& path);
+
+}  // namespace shape

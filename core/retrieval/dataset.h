@@ -1,0 +1,33 @@
+// Labelled data sets: a folder of meshes with either a labels.tsv (file name TAB class) or a
+// Princeton .cla file (SHREC layout: T<id>.<ext> meshes plus test.cla). Meshes may sit in the
+// folder itself or in its meshes/ subfolder.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace shape {
+
+struct DatasetItem {
+  std::string path;   // the mesh file
+  std::string name;   // its file name
+  int label = -1;     // index into Dataset::classes
+};
+
+struct Dataset {
+  std::string root;
+  std::vector<DatasetItem> items;     // sorted by the shape's id (T<id>) or file name
+  std::vector<std::string> classes;   // in order of first appearance in the label file
+  std::string label_source;           // the labels.tsv or .cla file used
+};
+
+// Reads a data set folder; `labels_file` names the label file explicitly (labels.tsv or
+// *.cla), else labels.tsv is preferred, then the single *.cla file. Throws
+// Error(kNotFound) naming a missing mesh or label file, Error(kInvalidArgument) naming a
+// mesh with no label, a label for an unknown file, or a malformed label file.
+Dataset readDataset(const std::string& folder, const std::string& labels_file = "");
+
+// Parses a Princeton .cla file into (model id, class name) pairs.
+std::vector<std::pair<std::string, std::string>> readClaFile(const std::string& path);
+
+}  // namespace shape

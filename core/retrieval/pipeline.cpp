@@ -1,0 +1,144 @@
+#include "retrieval/pipeline.h"
+
+#include <atomic>
+#include <fstream>
+#include <mutex>
+#include <sstream>
+
+#include "descriptors/spectral_signature.h"
+#include "util/error.h"
+#include "util/timer.h"
+
+namespace shape {
+
+std::string describeOptions(const RetrievalOptions& o) {
+  std::ostringstream s;
+  s << "faces=" << o.prepare.target_faces << " k=" << o.eigen.k
+    << " mass=" << (o.eigen.mass == MassType::kBarycentric ? "barycentric" : "voronoi")
+    << " descriptor=" << descriptorTypeName(o.descriptor.type);
+  if (o.descriptor.type == DescriptorType::kSgws)
+    s << " R=" << o.descriptor.sgws.resolution
+      << " scales=" << (o.descriptor.sgws.scales == SgwsScales::kPaper ? "paper" : "authors")
+      << " dedup=" << o.descriptor.sgws.drop_duplicates;
+  s << " vocab=" << o.vocabulary.size << " seed=" << o.vocabulary.seed
+    << " coding=" << codingName(o.coding) << " levels=" << o.pyramid.levels
+    << " combine=" << combineName(o.pyramid.combine)
+    << " distance=" << histogramDistanceName(o.pyramid.distance)
+    << " area_weighted=" << o.area_weighted;
+  return s.str();
+}
+
+Eigen::VectorXd secondEigenvector(const Eigenbasis& basis) {
+  const double first = firstNonZeroEigenvalue(basis);
+  for (int l = 0; l < basis.size(); ++l)
+    if (basis.values[l] == first) return basis.vectors.col(l);
+  return basis.vectors.col(std::min(1, basis.size() - 1));
+}
+
+Eigenbasis spectrumOf(const std::string& bytes, const std::string& path,
+                      const RetrievalOptions& options, const SpectrumCache& cache,
+                      bool* cache_hit) {
+  const std::string key = SpectrumCache::key(bytes, options.prepare, options.eigen);
+  if (auto cached = cache.load(key)) {
+    if (cache_hit) *cache_hit = true;
+    return *cached;
+  }
+  if (cache_hit) *cache_hit = false;
+  try {
+    const PreparedMesh pm =
+        loadMeshFromBytes(bytes, formatFromPath(path), options.prepare);
+    Eigenbasis b = computeEigenbasis(pm.mesh, options.eigen);
+    cache.store(key, b);
+    return b;
+  } catch (const Error& e) {
+    throw Error(e.code(), path + ": " + e.what());
+  }
+}
+
+Eigen::VectorXd shapePyramid(const Eigenbasis& basis, const Eigen::MatrixXd& descriptor,
+                             const Vocabulary& vocabulary, const RetrievalOptions& options) {
+  const Eigen::MatrixXd codes = encode(normalizeRows(descriptor), vocabulary, options.coding);
+  return buildPyramid(codes, secondEigenvector(basis), options.pyramid.levels,
+                      options.area_weighted ? &basis.mass : nullptr);
+}
+
+Eigen::MatrixXd distanceMatrix(const std::vector<Eigen::VectorXd>& pyramids, int words,
+                               const PyramidOptions& options) {
+  const int N = static_cast<int>(pyramids.size());
+  Eigen::MatrixXd D = Eigen::MatrixXd::Zero(N, N);
+#pragma omp parallel for schedule(dynamic, 8)
+  for (int i = 0; i < N; ++i)
+    for (int j = i + 1; j < N; ++j) D(i, j) = pyramidDistance(pyramids[i], pyramids[j], words, options);
+  for (int i = 0; i < N; ++i)
+    for (int j = 0; j < i; ++j) D(i, j) = D(j, i);
+  return D;
+}
+
+EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions& options,
+                                 const SpectrumCache& cache, const ProgressFn& progress) {
+  const int N = static_cast<int>(dataset.items.size());
+  EvaluationResult res;
+  res.shapes = N;
+  Stopwatch watch;
+
+  std::vector<Eigenbasis> bases(N);
+  std::vector<std::string> errors(N);
+  std::atomic<int> done{0}, hits{0};
+  std::mutex progress_mutex;
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int i = 0; i < N; ++i) {
+    try {
+      std::ifstream in(dataset.items[i].path, std::ios::binary);
+      if (!in) throw Error(ErrorCode::kIo, "cannot open '" + dataset.items[i].path + "'");
+      std::ostringstream bytes;
+      bytes << in.rdbuf();
+      bool hit = false;
+      bases[i] = spectrumOf(bytes.str(), dataset.items[i].path, options, cache, &hit);
+      if (hit) ++hits;
+    } catch (const Error& e) {
+      errors[i] = e.what();
+    } catch (const std::exception& e) {
+      errors[i] = dataset.items[i].path + ": " + e.what();
+    }
+    const int d = ++done;
+    if (progress) {
+      std::lock_guard<std::mutex> lock(progress_mutex);
+      progress("spectra", d, N);
+    }
+  }
+  for (int i = 0; i < N; ++i)
+    if (!errors[i].empty()) throw Error(ErrorCode::kInvalidMesh, errors[i]);
+  res.cache_hits = hits;
+  res.seconds["spectra"] = watch.lap();
+
+  std::vector<Eigen::MatrixXd> desc(N);
+#pragma omp parallel for schedule(dynamic, 4)
+  for (int i = 0; i < N; ++i) desc[i] = computeDescriptor(bases[i], options.descriptor);
+  res.seconds["descriptors"] = watch.lap();
+  if (progress) progress("descriptors", N, N);
+
+  res.vocabulary = trainVocabulary(desc, options.vocabulary);
+  res.vocabulary.descriptor = describeOptions(options);
+  res.seconds["vocabulary"] = watch.lap();
+  if (progress) progress("vocabulary", 1, 1);
+
+  std::vector<Eigen::VectorXd> pyramids(N);
+#pragma omp parallel for schedule(dynamic, 4)
+  for (int i = 0; i < N; ++i) pyramids[i] = shapePyramid(bases[i], desc[i], res.vocabulary, options);
+  res.seconds["histograms"] = watch.lap();
+  if (progress) progress("histograms", N, N);
+
+  res.distances = distanceMatrix(pyramids, res.vocabulary.size(), options.pyramid);
+  res.seconds["distances"] = watch.lap();
+
+  std::vector<int> labels(N);
+  for (int i = 0; i < N; ++i) labels[i] = dataset.items[i].label;
+  res.report = evaluateRetrieval(res.distances, labels, dataset.classes);
+  res.seconds["measures"] = watch.lap();
+  double total = 0;
+  for (const auto& [stage, s] : res.seconds) total += s;
+  res.seconds["total"] = total;
+  return res;
+}
+
+}  // namespace shape

@@ -1,0 +1,76 @@
+// The retrieval pipeline from meshes to distances, in stages that the evaluation command,
+// the benchmarks and the service share: spectrum (cached), descriptor, vocabulary, pyramid,
+// all-pairs distances.
+#pragma once
+
+#include <Eigen/Core>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "bof/pyramid.h"
+#include "bof/vocabulary.h"
+#include "descriptors/descriptor.h"
+#include "mesh/prepare_mesh.h"
+#include "retrieval/dataset.h"
+#include "retrieval/measures.h"
+#include "retrieval/spectrum_cache.h"
+#include "spectral/eigenbasis.h"
+
+namespace shape {
+
+// Every parameter of the pipeline, with the defaults a user gets.
+struct RetrievalOptions {
+  PrepareOptions prepare;          // decimation (0 = keep) and area normalisation
+  EigenOptions eigen;              // k = 150 eigenpairs
+  DescriptorOptions descriptor;    // SGWS
+  VocabularyOptions vocabulary;    // 48 words
+  Coding coding = Coding::kSoft;   // kernel codebook
+  PyramidOptions pyramid;          // levels, level combination, per-level metric
+  bool area_weighted = false;      // weight each vertex's code by its lumped mass
+  RetrievalOptions() {
+    descriptor.sgws.resolution = 2;
+    pyramid.levels = 0;
+  }
+};
+
+// A one-line description of the options that change a histogram (stored with vocabularies).
+std::string describeOptions(const RetrievalOptions& options);
+
+// φ_2: the first non-constant eigenvector (after every constant one on a mesh of several
+// components).
+Eigen::VectorXd secondEigenvector(const Eigenbasis& basis);
+
+// Spectrum of a mesh file's bytes, from the cache when there. `path` is only for messages.
+Eigenbasis spectrumOf(const std::string& bytes, const std::string& path,
+                      const RetrievalOptions& options, const SpectrumCache& cache,
+                      bool* cache_hit = nullptr);
+
+// The pyramid vector of one shape.
+Eigen::VectorXd shapePyramid(const Eigenbasis& basis, const Eigen::MatrixXd& descriptor,
+                             const Vocabulary& vocabulary, const RetrievalOptions& options);
+
+// N by N distances between pyramid vectors (symmetric, zero diagonal).
+Eigen::MatrixXd distanceMatrix(const std::vector<Eigen::VectorXd>& pyramids, int words,
+                               const PyramidOptions& options);
+
+struct EvaluationResult {
+  RetrievalReport report;
+  std::map<std::string, double> seconds;  // per stage: spectra, descriptors, vocabulary,
+                                          // histograms, distances, measures
+  int shapes = 0;
+  int cache_hits = 0;
+  Vocabulary vocabulary;
+  Eigen::MatrixXd distances;
+};
+
+// progress(stage, done, total) is called as work completes (from one thread at a time).
+using ProgressFn = std::function<void(const std::string&, int, int)>;
+
+// The whole SHREC-style evaluation in-process: every shape a query against the rest. The
+// vocabulary is trained on every shape of the set (no labels are used to train it).
+EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions& options,
+                                 const SpectrumCache& cache, const ProgressFn& progress = {});
+
+}  // namespace shape
