@@ -64,11 +64,17 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"l1", "l2", "chi2"}));
   evaluate->add_option("--k", ev.options.eigen.k, "Eigenpairs per shape")
       ->default_val(ev.options.eigen.k)->check(CLI::Range(2, 100000));
+  evaluate->add_option("--k-fraction", ev.options.k_fraction,
+                       "Cap k at this fraction of each mesh's vertex count (0 = no cap)")
+      ->default_val(ev.options.k_fraction)->check(CLI::Range(0.0, 1.0));
   evaluate->add_option("--faces", ev.options.prepare.target_faces,
                        "Simplify every mesh to at most N faces first (0 = keep)")
       ->default_val(0)->check(CLI::NonNegativeNumber);
   evaluate->add_option("--seed", ev.options.vocabulary.seed, "k-means seed")
       ->default_val(ev.options.vocabulary.seed);
+  bool raw = false;
+  evaluate->add_flag("--raw-descriptors", raw,
+                     "Do not L2-normalize descriptors before coding (SPEC says normalize)");
   evaluate->add_flag("--area-weighted", ev.options.area_weighted,
                      "Weight each vertex's code by its area");
   evaluate->add_option("--cache", ev.cache_dir,
@@ -101,6 +107,7 @@ int main(int argc, char** argv) {
       ev.options.descriptor.sgws.scales =
           ev_scales == "authors" ? shape::SgwsScales::kAuthors : shape::SgwsScales::kPaper;
       ev.options.coding = shape::parseCoding(ev_coding);
+      ev.options.vocabulary.normalize_rows = !raw;
       ev.options.pyramid.combine = shape::parseCombine(ev_combine);
       ev.options.pyramid.distance = shape::parseHistogramDistance(ev_distance);
       return shape::runEvaluate(ev, std::cout, std::cerr);

@@ -81,7 +81,8 @@ KMeansResult kmeans(const Eigen::MatrixXd& X, const KMeansOptions& options) {
   KMeansResult best;
   best.inertia = std::numeric_limits<double>::infinity();
   for (int run = 0; run < std::max(1, options.restarts); ++run) {
-    std::mt19937_64 rng(options.seed + static_cast<unsigned>(run));
+    std::seed_seq seq{options.seed, static_cast<unsigned>(run)};
+    std::mt19937_64 rng(seq);
     Eigen::MatrixXd C = plusPlusSeed(X, k, rng);
     Eigen::VectorXi labels(n);
     double inertia = std::numeric_limits<double>::infinity();

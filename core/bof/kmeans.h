@@ -10,7 +10,7 @@ struct KMeansOptions {
   int restarts = 5;           // independent runs; the lowest inertia wins
   int max_iterations = 100;   // Lloyd iterations per run
   double tolerance = 1e-4;    // stop when inertia improves by less than this fraction
-  unsigned seed = 1;          // seeds k-means++ (run r uses seed + r)
+  unsigned seed = 1;          // seeds k-means++ (run r uses seed_seq{seed, r})
 };
 
 struct KMeansResult {

@@ -37,7 +37,8 @@ Vocabulary trainVocabulary(const std::vector<Eigen::MatrixXd>& descriptors,
   Eigen::MatrixXd X(total, d);
   Eigen::Index row = 0;
   for (size_t s = 0; s < descriptors.size(); ++s) {
-    const Eigen::MatrixXd N = normalizeRows(descriptors[s]);
+    const Eigen::MatrixXd N =
+        options.normalize_rows ? normalizeRows(descriptors[s]) : descriptors[s];
     for (Eigen::Index i = 0; i < counts[s]; ++i)  // evenly spaced rows
       X.row(row++) = N.row(i * N.rows() / counts[s]);
   }
@@ -61,8 +62,10 @@ Vocabulary trainVocabulary(const std::vector<Eigen::MatrixXd>& descriptors,
   return v;
 }
 
-Eigen::MatrixXd encode(const Eigen::MatrixXd& normalized, const Vocabulary& vocabulary,
+Eigen::MatrixXd encode(const Eigen::MatrixXd& descriptors, const Vocabulary& vocabulary,
                        Coding coding) {
+  const Eigen::MatrixXd normalized =
+      vocabulary.options.normalize_rows ? normalizeRows(descriptors) : descriptors;
   if (normalized.cols() != vocabulary.dimension())
     throw Error(ErrorCode::kInvalidArgument,
                 "descriptor width " + std::to_string(normalized.cols()) +
@@ -119,7 +122,7 @@ void saveVocabulary(const std::string& path, const Vocabulary& v) {
   o << "shape-vocabulary 1\n"
     << "size " << v.options.size << "\nrestarts " << v.options.restarts << "\nmax_iterations "
     << v.options.max_iterations << "\nmax_samples " << v.options.max_samples << "\nseed "
-    << v.options.seed << "\nsamples " << v.samples << "\ninertia " << v.inertia << "\ns " << v.s
+    << v.options.seed << "\nnormalize_rows " << v.options.normalize_rows << "\nsamples " << v.samples << "\ninertia " << v.inertia << "\ns " << v.s
     << "\ndescriptor " << v.descriptor << "\nwords " << v.words.rows() << ' ' << v.words.cols()
     << '\n';
   for (Eigen::Index i = 0; i < v.words.rows(); ++i) {
@@ -146,6 +149,7 @@ Vocabulary loadVocabulary(const std::string& path) {
     else if (key == "max_iterations") ls >> v.options.max_iterations;
     else if (key == "max_samples") ls >> v.options.max_samples;
     else if (key == "seed") ls >> v.options.seed;
+    else if (key == "normalize_rows") ls >> v.options.normalize_rows;
     else if (key == "samples") ls >> v.samples;
     else if (key == "inertia") ls >> v.inertia;
     else if (key == "s") ls >> v.s;

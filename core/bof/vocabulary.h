@@ -20,6 +20,8 @@ struct VocabularyOptions {
   int max_iterations = 100;  // Lloyd iterations per restart
   int max_samples = 100000;  // descriptors sampled for training (evenly per shape)
   unsigned seed = 1;         // k-means++ seed
+  bool normalize_rows = true;  // L2-normalize each descriptor before training and coding
+                               // (SPEC §3); false keeps the signature's magnitude
 };
 
 struct Vocabulary {
@@ -38,12 +40,12 @@ struct Vocabulary {
 Eigen::MatrixXd normalizeRows(const Eigen::MatrixXd& X);
 
 // Trains on the rows of each shape's descriptor matrix (all of the same width); rows are
-// L2-normalized here. Throws Error(kInvalidArgument) for empty input or mismatched widths.
+// L2-normalized here when options.normalize_rows. Throws Error(kInvalidArgument) for empty input or mismatched widths.
 Vocabulary trainVocabulary(const std::vector<Eigen::MatrixXd>& descriptors,
                            const VocabularyOptions& options = {});
 
-// #V by size codes of already row-normalized descriptors.
-Eigen::MatrixXd encode(const Eigen::MatrixXd& normalized, const Vocabulary& vocabulary,
+// #V by size codes of a shape's raw descriptors (normalized here as the vocabulary was).
+Eigen::MatrixXd encode(const Eigen::MatrixXd& descriptors, const Vocabulary& vocabulary,
                        Coding coding);
 
 // "hard", "soft", "uncertainty"; throws Error(kInvalidArgument) otherwise.

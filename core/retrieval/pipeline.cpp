@@ -1,5 +1,6 @@
 #include "retrieval/pipeline.h"
 
+#include <algorithm>
 #include <atomic>
 #include <fstream>
 #include <mutex>
@@ -13,14 +14,14 @@ namespace shape {
 
 std::string describeOptions(const RetrievalOptions& o) {
   std::ostringstream s;
-  s << "faces=" << o.prepare.target_faces << " k=" << o.eigen.k
+  s << "faces=" << o.prepare.target_faces << " k=" << o.eigen.k << " k_fraction=" << o.k_fraction
     << " mass=" << (o.eigen.mass == MassType::kBarycentric ? "barycentric" : "voronoi")
     << " descriptor=" << descriptorTypeName(o.descriptor.type);
   if (o.descriptor.type == DescriptorType::kSgws)
     s << " R=" << o.descriptor.sgws.resolution
       << " scales=" << (o.descriptor.sgws.scales == SgwsScales::kPaper ? "paper" : "authors")
       << " dedup=" << o.descriptor.sgws.drop_duplicates;
-  s << " vocab=" << o.vocabulary.size << " seed=" << o.vocabulary.seed
+  s << " vocab=" << o.vocabulary.size << " normalize=" << o.vocabulary.normalize_rows << " seed=" << o.vocabulary.seed
     << " coding=" << codingName(o.coding) << " levels=" << o.pyramid.levels
     << " combine=" << combineName(o.pyramid.combine)
     << " distance=" << histogramDistanceName(o.pyramid.distance)
@@ -35,10 +36,19 @@ Eigen::VectorXd secondEigenvector(const Eigenbasis& basis) {
   return basis.vectors.col(std::min(1, basis.size() - 1));
 }
 
+EigenOptions eigenOptionsFor(const RetrievalOptions& options, int vertices) {
+  EigenOptions e = options.eigen;
+  if (options.k_fraction > 0)
+    e.k = std::min(e.k, std::max(8, static_cast<int>(options.k_fraction * vertices)));
+  return e;
+}
+
 Eigenbasis spectrumOf(const std::string& bytes, const std::string& path,
                       const RetrievalOptions& options, const SpectrumCache& cache,
                       bool* cache_hit) {
-  const std::string key = SpectrumCache::key(bytes, options.prepare, options.eigen);
+  EigenOptions keyed = options.eigen;
+  keyed.k = options.eigen.k * 1000003 + static_cast<int>(options.k_fraction * 1e6);
+  const std::string key = SpectrumCache::key(bytes, options.prepare, keyed);
   if (auto cached = cache.load(key)) {
     if (cache_hit) *cache_hit = true;
     return *cached;
@@ -47,7 +57,7 @@ Eigenbasis spectrumOf(const std::string& bytes, const std::string& path,
   try {
     const PreparedMesh pm =
         loadMeshFromBytes(bytes, formatFromPath(path), options.prepare);
-    Eigenbasis b = computeEigenbasis(pm.mesh, options.eigen);
+    Eigenbasis b = computeEigenbasis(pm.mesh, eigenOptionsFor(options, pm.mesh.numVertices()));
     cache.store(key, b);
     return b;
   } catch (const Error& e) {
@@ -57,7 +67,7 @@ Eigenbasis spectrumOf(const std::string& bytes, const std::string& path,
 
 Eigen::VectorXd shapePyramid(const Eigenbasis& basis, const Eigen::MatrixXd& descriptor,
                              const Vocabulary& vocabulary, const RetrievalOptions& options) {
-  const Eigen::MatrixXd codes = encode(normalizeRows(descriptor), vocabulary, options.coding);
+  const Eigen::MatrixXd codes = encode(descriptor, vocabulary, options.coding);
   return buildPyramid(codes, secondEigenvector(basis), options.pyramid.levels,
                       options.area_weighted ? &basis.mass : nullptr);
 }

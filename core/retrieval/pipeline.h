@@ -29,9 +29,17 @@ struct RetrievalOptions {
   Coding coding = Coding::kSoft;   // kernel codebook
   PyramidOptions pyramid;          // levels, level combination, per-level metric
   bool area_weighted = false;      // weight each vertex's code by its lumped mass
+  // Cap on k as a fraction of a shape's vertex count (0 = no cap): on coarse meshes the
+  // upper spectrum is discretisation, not shape (k = 150 of 252 vertices scores DCG 0.917
+  // on SHREC'11-simplified, k = 30 scores 0.992; see README). Chosen on that set.
+  double k_fraction = 0.12;
+  // Defaults: the best general setting measured on SHREC'11-simplified (README table).
   RetrievalOptions() {
-    descriptor.sgws.resolution = 2;
-    pyramid.levels = 0;
+    descriptor.sgws.resolution = 3;
+    vocabulary.size = 64;
+    pyramid.levels = 1;
+    pyramid.combine = Combine::kSum;
+    pyramid.distance = HistogramDistance::kChi2;
   }
 };
 
@@ -41,6 +49,9 @@ std::string describeOptions(const RetrievalOptions& options);
 // φ_2: the first non-constant eigenvector (after every constant one on a mesh of several
 // components).
 Eigen::VectorXd secondEigenvector(const Eigenbasis& basis);
+
+// The eigen options used for a mesh of n vertices (k capped by k_fraction).
+EigenOptions eigenOptionsFor(const RetrievalOptions& options, int vertices);
 
 // Spectrum of a mesh file's bytes, from the cache when there. `path` is only for messages.
 Eigenbasis spectrumOf(const std::string& bytes, const std::string& path,
