@@ -153,7 +153,10 @@ Vocabulary loadVocabulary(const std::string& path) {
     else if (key == "samples") ls >> v.samples;
     else if (key == "inertia") ls >> v.inertia;
     else if (key == "s") ls >> v.s;
-    else if (key == "descriptor") std::getline(ls >> std::ws, v.descriptor);
+    else if (key == "descriptor") {
+      std::getline(ls >> std::ws, v.descriptor);
+      continue;
+    }
     else if (key == "words") {
       Eigen::Index r = 0, c = 0;
       if (!(ls >> r >> c) || r < 1 || c < 1 || r > 1000000 || c > 100000) throw bad("word count");

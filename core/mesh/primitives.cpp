@@ -95,3 +95,67 @@ Mesh grid(int nx, int ny) {
 }
 
 }  // namespace shape
+
+namespace shape {
+
+Mesh capsule(double radius, double length, int nu, int nv) {
+  if (nu < 3 || nv < 4 || !(radius > 0) || !(length >= 0))
+    throw Error(ErrorCode::kInvalidArgument, "capsule needs nu >= 3, nv >= 4, radius > 0");
+  // Rings by arc length along the profile: cap quarter circle, straight part, cap.
+  const double cap = M_PI / 2 * radius, total = 2 * cap + length;
+  std::vector<std::pair<double, double>> rings;  // (z, r) excluding the poles
+  for (int j = 1; j < nv; ++j) {
+    const double s = total * j / nv;
+    if (s < cap) {
+      const double a = s / radius;  // angle from the bottom pole
+      rings.emplace_back(-radius * std::cos(a), radius * std::sin(a));
+    } else if (s <= cap + length) {
+      rings.emplace_back(s - cap, radius);
+    } else {
+      const double a = (total - s) / radius;
+      rings.emplace_back(length + radius * std::cos(a), radius * std::sin(a));
+    }
+  }
+  const int nr = static_cast<int>(rings.size());
+  Mesh m;
+  m.V.resize(nr * nu + 2, 3);
+  for (int j = 0; j < nr; ++j)
+    for (int i = 0; i < nu; ++i) {
+      const double u = 2 * M_PI * i / nu;
+      m.V.row(j * nu + i) << rings[j].second * std::cos(u), rings[j].second * std::sin(u),
+          rings[j].first;
+    }
+  const int bottom = nr * nu, top = nr * nu + 1;
+  m.V.row(bottom) << 0, 0, -radius;
+  m.V.row(top) << 0, 0, length + radius;
+  std::vector<Eigen::Vector3i> f;
+  for (int i = 0; i < nu; ++i) f.emplace_back(bottom, (i + 1) % nu, i);
+  for (int j = 0; j + 1 < nr; ++j)
+    for (int i = 0; i < nu; ++i) {
+      const int a = j * nu + i, b = j * nu + (i + 1) % nu, c = (j + 1) * nu + (i + 1) % nu,
+                d = (j + 1) * nu + i;
+      f.emplace_back(a, b, c);
+      f.emplace_back(a, c, d);
+    }
+  for (int i = 0; i < nu; ++i) f.emplace_back(top, (nr - 1) * nu + i, (nr - 1) * nu + (i + 1) % nu);
+  m.F.resize(static_cast<Eigen::Index>(f.size()), 3);
+  for (size_t i = 0; i < f.size(); ++i) m.F.row(static_cast<Eigen::Index>(i)) = f[i];
+  return m;
+}
+
+Mesh bendMesh(const Mesh& mesh, double joint_z, double angle, double width) {
+  Mesh out = mesh;
+  for (int v = 0; v < mesh.numVertices(); ++v) {
+    const double z = mesh.V(v, 2);
+    double t = (z - joint_z) / std::max(width, 1e-9) + 0.5;
+    t = std::min(1.0, std::max(0.0, t));
+    const double a = angle * t * t * (3 - 2 * t);  // smoothstep blend of the rotation
+    if (a == 0) continue;
+    const double y = mesh.V(v, 1), dz = z - joint_z;
+    out.V(v, 1) = std::cos(a) * y - std::sin(a) * dz;
+    out.V(v, 2) = joint_z + std::sin(a) * y + std::cos(a) * dz;
+  }
+  return out;
+}
+
+}  // namespace shape

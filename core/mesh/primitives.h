@@ -17,3 +17,16 @@ Mesh torus(double R, double r, int nu, int nv);
 Mesh grid(int nx, int ny);
 
 }  // namespace shape
+
+namespace shape {
+
+// Closed capsule along +z: a cylinder of the given radius and length (of the straight part)
+// with hemispherical caps; nu segments around, nv rings along the whole shape (>= 4).
+Mesh capsule(double radius, double length, int nu, int nv);
+
+// A near-isometric articulation: vertices with z above `joint_z` rotate about the x axis
+// through (0, 0, joint_z) by `angle` radians, blended smoothly over `width` so the surface
+// bends instead of tearing. Used to pose synthetic shapes.
+Mesh bendMesh(const Mesh& mesh, double joint_z, double angle, double width);
+
+}  // namespace shape

@@ -1,0 +1,253 @@
+// Bag of features, ISPM, the SHREC measures, data sets and the whole evaluation.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <sstream>
+
+#include "bof/kmeans.h"
+#include "bof/pyramid.h"
+#include "bof/vocabulary.h"
+#include "mesh/primitives.h"
+#include "mesh/write_mesh.h"
+#include "retrieval/dataset.h"
+#include "retrieval/measures.h"
+#include "retrieval/pipeline.h"
+#include "test_util.h"
+#include "util/error.h"
+
+namespace shape {
+namespace {
+
+TEST(Measures, PerfectRankingScoresOne) {
+  const Scores s = scoreRanking({true, true, true, false, false, false}, 3);
+  EXPECT_DOUBLE_EQ(s.nn, 1);
+  EXPECT_DOUBLE_EQ(s.ft, 1);
+  EXPECT_DOUBLE_EQ(s.st, 1);
+  EXPECT_DOUBLE_EQ(s.dcg, 1);
+  EXPECT_DOUBLE_EQ(s.e, 2.0 * 3 / (3 + 32));
+  for (double p : precisionAtRecall({true, true, true, false}, 3)) EXPECT_DOUBLE_EQ(p, 1);
+  // With 20 shapes per class the E-measure's maximum is 2·19/(19+32) = 0.745.
+  std::vector<bool> rel(599, false);
+  for (int i = 0; i < 19; ++i) rel[i] = true;
+  EXPECT_NEAR(scoreRanking(rel, 19).e, 0.745, 5e-4);
+}
+
+TEST(Measures, KnownPermutation) {
+  // Relevant at ranks 2, 4, 5 of 6, c = 3:
+  // NN = 0; FT = 1/3 (one hit in the top 3); ST = 3/3;
+  // DCG = (1/log2 2 + 1/log2 4 + 1/log2 5) / (1 + 1/log2 2 + 1/log2 3)
+  //     = (1 + 0.5 + 0.4306766) / (2 + 0.6309298) = 1.9306766 / 2.6309298 = 0.7338381.
+  // Precision at recall 1/3 (one hit) = 1/2, at 2/3 = 2/4, at 1 = 3/5.
+  const std::vector<bool> rel = {false, true, false, true, true, false};
+  const Scores s = scoreRanking(rel, 3);
+  EXPECT_DOUBLE_EQ(s.nn, 0);
+  EXPECT_NEAR(s.ft, 1.0 / 3, 1e-12);
+  EXPECT_NEAR(s.st, 1.0, 1e-12);
+  EXPECT_NEAR(s.dcg, 0.7338381, 1e-6);
+  const auto pr = precisionAtRecall(rel, 3);
+  EXPECT_NEAR(pr[0], 0.5, 1e-12);    // recall 0.05 needs 1 hit
+  EXPECT_NEAR(pr[12], 0.5, 1e-12);   // recall 0.65 needs 2 hits: rank 4
+  EXPECT_NEAR(pr[19], 0.6, 1e-12);   // recall 1.0: rank 5
+}
+
+TEST(Measures, RankingExcludesQueryAndBreaksTiesByIndex) {
+  Eigen::MatrixXd D(4, 4);
+  D << 0, 1, 1, 0.5, 1, 0, 2, 2, 1, 2, 0, 2, 0.5, 2, 2, 0;
+  EXPECT_EQ(rankQuery(D, 0), (std::vector<int>{3, 1, 2}));
+  // Two classes {0,3} and {1,2}: query 0 finds 3 first; query 1 ranks 0 (d=1) before 2 (d=2).
+  const RetrievalReport r = evaluateRetrieval(D, {0, 1, 1, 0}, {"a", "b"});
+  EXPECT_DOUBLE_EQ(r.per_query[0].nn, 1);
+  EXPECT_DOUBLE_EQ(r.per_query[1].nn, 0);
+  EXPECT_DOUBLE_EQ(r.per_class.at("a").nn, 1);
+  EXPECT_DOUBLE_EQ(r.per_class.at("b").nn, 0);
+  EXPECT_DOUBLE_EQ(r.overall.nn, 0.5);
+}
+
+Eigen::MatrixXd randomCodes(int n, int K, unsigned seed) {
+  std::srand(seed);
+  return (Eigen::MatrixXd::Random(n, K).array() + 1.0).matrix();
+}
+
+TEST(Pyramid, FlippingPhi2LeavesEveryDistanceUnchanged) {
+  const int n = 251, K = 7, L = 4;  // n odd: partitions split vertices fractionally
+  const Eigen::MatrixXd ca = randomCodes(n, K, 1), cb = randomCodes(n, K, 2);
+  const Eigen::VectorXd pa = Eigen::VectorXd::Random(n), pb = Eigen::VectorXd::Random(n);
+  const Eigen::VectorXd A = buildPyramid(ca, pa, L), B = buildPyramid(cb, pb, L),
+                        Bf = buildPyramid(cb, -pb, L);
+  EXPECT_GT((B - Bf).norm(), 1e-3);  // the flip does change the vector itself
+  for (HistogramDistance m : {HistogramDistance::kL1, HistogramDistance::kL2, HistogramDistance::kChi2}) {
+    PyramidOptions o;
+    o.levels = L;
+    o.distance = m;
+    const auto d1 = levelDistances(A, B, K, o), d2 = levelDistances(A, Bf, K, o);
+    for (int l = 0; l <= L; ++l) EXPECT_NEAR(d1[l], d2[l], 1e-12) << "level " << l;
+    for (Combine c : {Combine::kSingle, Combine::kSum, Combine::kSpm}) {
+      o.combine = c;
+      EXPECT_NEAR(pyramidDistance(A, B, K, o), pyramidDistance(A, Bf, K, o), 1e-12);
+    }
+  }
+}
+
+TEST(Pyramid, HistogramsSumAsSpecified) {
+  const int n = 100, K = 5;
+  const Eigen::MatrixXd c = randomCodes(n, K, 3);
+  const Eigen::VectorXd phi = Eigen::VectorXd::LinSpaced(n, -1, 1);
+  const Eigen::VectorXd h0 = buildPyramid(c, phi, 0);
+  EXPECT_NEAR(h0.sum(), 1.0, 1e-12);  // levels = 0: the L1-normalized bag of features
+  const int L = 3;
+  const Eigen::VectorXd h = buildPyramid(c, phi, L);
+  EXPECT_EQ(h.size(), pyramidLength(K, L));
+  EXPECT_NEAR(h.norm(), 1.0, 1e-12);  // levels >= 1: L2-normalized as a whole
+  const int parts = (1 << (L + 1)) - 1;
+  const double first = h.segment(0, K).sum();
+  for (int p = 1; p < parts; ++p) EXPECT_NEAR(h.segment(p * K, K).sum(), first, 1e-12);
+  // Level 1's two halves are the codes of the lower and upper 50 vertices by φ_2.
+  const Eigen::VectorXd lower = c.topRows(50).colwise().sum().transpose();
+  EXPECT_LT((h.segment(K, K) / first - lower / lower.sum()).norm(), 1e-12);
+}
+
+TEST(KMeans, DeterministicForASeedAndFindsSeparatedClusters) {
+  Eigen::MatrixXd X(300, 2);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0, 0.05);
+  const double cx[3] = {0, 5, 0}, cy[3] = {0, 0, 5};
+  for (int i = 0; i < 300; ++i) X.row(i) << cx[i % 3] + noise(rng), cy[i % 3] + noise(rng);
+  KMeansOptions o;
+  o.k = 3;
+  const KMeansResult a = kmeans(X, o), b = kmeans(X, o);
+  EXPECT_EQ(a.centers, b.centers);
+  EXPECT_EQ(a.labels, b.labels);
+  for (int i = 3; i < 300; ++i) EXPECT_EQ(a.labels[i], a.labels[i % 3]);
+  EXPECT_LT(a.inertia, 300 * 4 * 0.05 * 0.05);
+  o.k = 301;
+  EXPECT_THROW(kmeans(X, o), Error);
+}
+
+TEST(Vocabulary, SavesAndLoadsEveryOptionAndRejectsCorruptFiles) {
+  std::vector<Eigen::MatrixXd> desc = {randomCodes(200, 4, 7), randomCodes(150, 4, 8)};
+  VocabularyOptions o;
+  o.size = 6;
+  o.seed = 11;
+  const Vocabulary v = trainVocabulary(desc, o);
+  EXPECT_GT(v.s, 0);
+  EXPECT_EQ(v.samples, 350);
+  test::TempDir dir("vocab");
+  saveVocabulary(dir.file("v.txt"), v);
+  const Vocabulary w = loadVocabulary(dir.file("v.txt"));
+  EXPECT_EQ(w.options.size, 6);
+  EXPECT_EQ(w.options.seed, 11u);
+  EXPECT_DOUBLE_EQ(w.s, v.s);
+  EXPECT_EQ(w.words, v.words);
+  const Eigen::MatrixXd hard = encode(desc[0], w, Coding::kHard);
+  EXPECT_TRUE((hard.rowwise().sum().array() == 1).all());
+  const Eigen::MatrixXd unc = encode(desc[0], w, Coding::kUncertainty);
+  EXPECT_LT((unc.rowwise().sum().array() - 1).abs().maxCoeff(), 1e-12);
+  test::writeText(dir.file("bad.txt"), "shape-vocabulary 1\nsize 6\ns 0.5\nwords 6 4\n1 2 3\n");
+  EXPECT_THROW(loadVocabulary(dir.file("bad.txt")), Error);
+  test::writeText(dir.file("bad2.txt"), "not a vocabulary\n");
+  EXPECT_THROW(loadVocabulary(dir.file("bad2.txt")), Error);
+}
+
+// Three classes of capsules (different proportions), four poses each (bent at the middle
+// by 0 to 1.5 rad), each pose meshed at a different resolution.
+void writeArticulatedSet(const test::TempDir& dir, std::string* labels, std::string* cla) {
+  const double radius[3] = {0.2, 0.45, 0.7}, length[3] = {3.0, 1.2, 0.2};
+  const int res[4][2] = {{24, 40}, {20, 48}, {28, 36}, {22, 44}};
+  std::ostringstream tsv, c;
+  c << "PSB 1\n3 12\n";
+  for (int k = 0; k < 3; ++k) {
+    c << "\nclass" << k << " 0 4\n";
+    for (int p = 0; p < 4; ++p) {
+      const int id = k * 4 + p;
+      const Mesh m = bendMesh(capsule(radius[k], length[k], res[p][0], res[p][1]),
+                              length[k] / 2, 0.5 * p, 0.6);
+      writeMesh(dir.file("T" + std::to_string(id) + ".off"), m);
+      tsv << "T" << id << ".off\tclass" << k << "\n";
+      c << id << "\n";
+    }
+  }
+  *labels = tsv.str();
+  *cla = c.str();
+}
+
+TEST(Evaluation, SyntheticArticulatedSetIsRetrievedPerfectly) {
+  test::TempDir dir("articulated");
+  std::string labels, cla;
+  writeArticulatedSet(dir, &labels, &cla);
+  test::writeText(dir.file("labels.tsv"), labels);
+  const Dataset ds = readDataset(dir.path().string());
+  ASSERT_EQ(ds.items.size(), 12u);
+  RetrievalOptions o;
+  o.vocabulary.size = 16;
+  const EvaluationResult r = evaluateDataset(ds, o, SpectrumCache(""));
+  EXPECT_DOUBLE_EQ(r.report.overall.nn, 1.0);
+  EXPECT_GT(r.report.overall.dcg, 0.9);
+}
+
+TEST(Dataset, ClaAndTsvGiveTheSameResult) {
+  test::TempDir a("cla"), b("tsv");
+  std::string labels, cla;
+  writeArticulatedSet(a, &labels, &cla);
+  writeArticulatedSet(b, &labels, &cla);
+  test::writeText(a.file("test.cla"), cla);
+  test::writeText(b.file("labels.tsv"), labels);
+  const Dataset da = readDataset(a.path().string()), db = readDataset(b.path().string());
+  ASSERT_EQ(da.items.size(), db.items.size());
+  for (size_t i = 0; i < da.items.size(); ++i) {
+    EXPECT_EQ(da.items[i].name, db.items[i].name);
+    EXPECT_EQ(da.classes[da.items[i].label], db.classes[db.items[i].label]);
+  }
+  RetrievalOptions o;
+  o.vocabulary.size = 16;
+  const EvaluationResult ra = evaluateDataset(da, o, SpectrumCache(""));
+  const EvaluationResult rb = evaluateDataset(db, o, SpectrumCache(""));
+  EXPECT_DOUBLE_EQ(ra.report.overall.dcg, rb.report.overall.dcg);
+  EXPECT_EQ(ra.distances, rb.distances);
+}
+
+TEST(Dataset, MissingOrUnknownFilesAreNamed) {
+  test::TempDir dir("badset");
+  writeMesh(dir.file("T0.off"), icosphere(1));
+  writeMesh(dir.file("T1.off"), icosphere(1));
+  auto expectMessage = [&](const std::string& needle) {
+    try {
+      readDataset(dir.path().string());
+      ADD_FAILURE() << "accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  expectMessage("neither labels.tsv nor");
+  test::writeText(dir.file("labels.tsv"), "T0.off\ta\nT1.off\ta\nT7.off\tb\n");
+  expectMessage("T7.off");
+  test::writeText(dir.file("labels.tsv"), "T0.off\ta\n");
+  expectMessage("T1.off");
+  std::filesystem::remove(dir.file("labels.tsv"));
+  test::writeText(dir.file("test.cla"), "PSB 1\n1 3\nx 0 3\n0\n1\n9\n");
+  expectMessage("9");
+}
+
+TEST(SpectrumCache, RoundTripsAndIgnoresCorruptEntries) {
+  test::TempDir dir("cache");
+  const SpectrumCache cache(dir.path().string());
+  Mesh m = icosphere(2);
+  EigenOptions eo;
+  eo.k = 10;
+  const Eigenbasis b = computeEigenbasis(m, eo);
+  const std::string key = SpectrumCache::key("bytes", PrepareOptions{}, eo);
+  EXPECT_FALSE(cache.load(key).has_value());
+  cache.store(key, b);
+  const auto back = cache.load(key);
+  ASSERT_TRUE(back.has_value());
+  EXPECT_EQ(back->values, b.values);
+  EXPECT_EQ(back->vectors, b.vectors);
+  EigenOptions other = eo;
+  other.k = 11;
+  EXPECT_NE(SpectrumCache::key("bytes", PrepareOptions{}, other), key);
+  test::writeText(dir.file(key + ".eig"), "SHPEIG01garbage");
+  EXPECT_FALSE(cache.load(key).has_value());
+}
+
+}  // namespace
+}  // namespace shape
