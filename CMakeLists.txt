@@ -18,6 +18,9 @@ find_package(OpenMesh REQUIRED CONFIG)
 find_package(OpenMP REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3 CONFIG REQUIRED)
+# The service layers only (core/ never includes gRPC or protobuf headers).
+find_package(Protobuf REQUIRED)
+find_package(gRPC CONFIG REQUIRED)
 
 # Warnings per target, never global.
 function(shape_warnings target)
@@ -26,6 +29,8 @@ function(shape_warnings target)
 endfunction()
 
 add_subdirectory(core)
+add_subdirectory(proto)
+add_subdirectory(server)
 add_subdirectory(client)
 if(SHAPE_BUILD_BENCHMARKS)
   add_subdirectory(bench)

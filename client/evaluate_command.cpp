@@ -62,6 +62,38 @@ std::string precisionRecallSvg(const RetrievalReport& report, const std::string&
   return s.str();
 }
 
+void printEvaluation(const EvaluationView& v, bool json, const std::string& plot_svg,
+                     std::ostream& out) {
+  if (!plot_svg.empty()) {
+    std::ofstream svg(plot_svg);
+    svg << precisionRecallSvg(v.report, "Precision-recall, " + std::to_string(v.shapes) +
+                                            " shapes, DCG " + std::to_string(v.report.overall.dcg));
+    if (!svg) throw Error(ErrorCode::kIo, "cannot write '" + plot_svg + "'");
+  }
+  if (json) {
+    nlohmann::json j = scoresJson(v.report.overall);
+    j["shapes"] = v.shapes;
+    j["classes"] = v.classes;
+    j["options"] = v.options;
+    for (const auto& [k, x] : v.numbers) j[k] = x;
+    for (const auto& [cls, s] : v.report.per_class) j["per_class"][cls] = scoresJson(s);
+    j["precision_recall"] = {{"recall", v.report.recall}, {"precision", v.report.precision}};
+    j["seconds"] = v.seconds;
+    out << j.dump(2) << "\n";
+    return;
+  }
+  out << v.title << "\n" << v.options << "\n\n";
+  out << std::left << std::setw(16) << "class" << std::right << std::setw(8) << "NN"
+      << std::setw(8) << "FT" << std::setw(8) << "ST" << std::setw(8) << "E" << std::setw(8)
+      << "DCG" << "\n";
+  for (const auto& [cls, s] : v.report.per_class) printRow(out, cls, s);
+  out << std::string(56, '-') << "\n";
+  printRow(out, "overall", v.report.overall);
+  out << "\nseconds:";
+  for (const auto& [stage, s] : v.seconds) out << " " << stage << " " << std::setprecision(3) << s;
+  out << v.footer << "\n";
+}
+
 int runEvaluate(const EvaluateArgs& args, std::ostream& out, std::ostream& err) {
   try {
     const Dataset ds = readDataset(args.dataset, args.labels);
@@ -79,39 +111,20 @@ int runEvaluate(const EvaluateArgs& args, std::ostream& out, std::ostream& err) 
         std::fflush(stderr);
       };
     const EvaluationResult r = evaluateDataset(ds, args.options, cache, progress);
-    if (!args.plot_svg.empty()) {
-      std::ofstream svg(args.plot_svg);
-      svg << precisionRecallSvg(r.report, "Precision-recall, " + std::to_string(r.shapes) +
-                                              " shapes, DCG " + std::to_string(r.report.overall.dcg));
-      if (!svg) throw Error(ErrorCode::kIo, "cannot write '" + args.plot_svg + "'");
-    }
-    if (args.json) {
-      nlohmann::json j = scoresJson(r.report.overall);
-      j["shapes"] = r.shapes;
-      j["classes"] = ds.classes.size();
-      j["options"] = describeOptions(args.options);
-      j["cache_hits"] = r.cache_hits;
-      for (const auto& [cls, s] : r.report.per_class) j["per_class"][cls] = scoresJson(s);
-      j["precision_recall"] = {{"recall", r.report.recall}, {"precision", r.report.precision}};
-      j["seconds"] = r.seconds;
-      j["vocabulary"] = {{"size", r.vocabulary.size()}, {"s", r.vocabulary.s},
-                         {"samples", r.vocabulary.samples}};
-      out << j.dump(2) << "\n";
-      return 0;
-    }
-    out << ds.root << ": " << r.shapes << " shapes, " << ds.classes.size() << " classes ("
-        << ds.label_source << ")\n"
-        << describeOptions(args.options) << "\n\n";
-    out << std::left << std::setw(16) << "class" << std::right << std::setw(8) << "NN"
-        << std::setw(8) << "FT" << std::setw(8) << "ST" << std::setw(8) << "E" << std::setw(8)
-        << "DCG" << "\n";
-    for (const auto& [cls, s] : r.report.per_class) printRow(out, cls, s);
-    out << std::string(56, '-') << "\n";
-    printRow(out, "overall", r.report.overall);
-    out << "\nseconds:";
-    for (const auto& [stage, s] : r.seconds)
-      out << " " << stage << " " << std::setprecision(3) << s;
-    out << " (cache hits " << r.cache_hits << "/" << r.shapes << ")\n";
+    EvaluationView view;
+    view.title = ds.root + ": " + std::to_string(r.shapes) + " shapes, " +
+                 std::to_string(ds.classes.size()) + " classes (" + ds.label_source + ")";
+    view.options = describeOptions(args.options);
+    view.shapes = r.shapes;
+    view.classes = static_cast<int>(ds.classes.size());
+    view.report = r.report;
+    view.seconds = r.seconds;
+    view.numbers = {{"cache_hits", r.cache_hits},
+                    {"vocabulary_size", r.vocabulary.size()},
+                    {"vocabulary_s", r.vocabulary.s},
+                    {"vocabulary_samples", r.vocabulary.samples}};
+    view.footer = " (cache hits " + std::to_string(r.cache_hits) + "/" + std::to_string(r.shapes) + ")";
+    printEvaluation(view, args.json, args.plot_svg, out);
     return 0;
   } catch (const Error& e) {
     err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";

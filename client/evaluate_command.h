@@ -3,7 +3,10 @@
 #pragma once
 
 #include <iosfwd>
+#include <map>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "retrieval/pipeline.h"
 
@@ -19,6 +22,21 @@ struct EvaluateArgs {
   std::string plot_svg;    // write the precision-recall curve here when non-empty
   bool progress = true;    // a progress bar on stderr when it is a terminal
 };
+
+// What the table and JSON of an evaluation show, local or through the server.
+struct EvaluationView {
+  std::string title;    // first line of the table
+  std::string options;  // describeOptions
+  int shapes = 0, classes = 0;
+  RetrievalReport report;
+  std::map<std::string, double> seconds;
+  std::vector<std::pair<std::string, double>> numbers;  // extra JSON fields
+  std::string footer;   // appended to the seconds line
+};
+
+// The table (or one JSON object) on out, and the PR curve SVG when plot_svg is non-empty.
+void printEvaluation(const EvaluationView& view, bool json, const std::string& plot_svg,
+                     std::ostream& out);
 
 // Exit code: 0 on success, 1 on an error (printed to err with its code name).
 int runEvaluate(const EvaluateArgs& args, std::ostream& out, std::ostream& err);

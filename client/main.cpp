@@ -1,14 +1,31 @@
 // shape-client: thin main. Parses flags and calls the command functions.
 #include <CLI/CLI.hpp>
+#include <cstdlib>
+#include <fstream>
 #include <iostream>
 
 #include "describe_command.h"
 #include "evaluate_command.h"
+#include "server_commands.h"
 #include "util/error.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"shape-client: non-rigid 3D shape retrieval (spectral graph wavelet signatures)"};
   app.require_subcommand(1);
+  app.fallthrough();
+
+  // Connection to shape-server (every command but describe and evaluate --local).
+  shape::ConnectionArgs conn;
+  std::string token_file;
+  if (const char* env = std::getenv("SHAPE_SERVER")) conn.server = env;
+  if (const char* env = std::getenv("SHAPE_TOKEN")) conn.token = env;
+  app.add_option("--server", conn.server, "shape-server address host:port (env SHAPE_SERVER)")
+      ->default_val(conn.server);
+  app.add_option("--token", conn.token, "Token for ingest, delete and train (env SHAPE_TOKEN)");
+  app.add_option("--token-file", token_file, "File holding the token");
+  app.add_option("--tls-ca", conn.tls_ca, "PEM root certificates: connect with TLS");
+  app.add_option("--timeout", conn.timeout, "Deadline of each call in seconds (train: 20x)")
+      ->default_val(conn.timeout)->check(CLI::Range(0.001, 86400.0));
 
   shape::DescribeArgs d;
   std::string descriptor = "sgws", mass = "barycentric", scales = "paper";
@@ -39,7 +56,7 @@ int main(int argc, char** argv) {
   evaluate->add_option("DATASET", ev.dataset,
                        "Folder of meshes with labels.tsv or a .cla file (meshes/ subfolder ok)")
       ->required();
-  evaluate->add_flag("--local", local, "Compute everything in this process");
+  evaluate->add_flag("--local", local, "Compute everything in this process (else use --server)");
   evaluate->add_option("--labels", ev.labels, "Label file (labels.tsv or .cla) to use");
   evaluate->add_option("--descriptor", ev_descriptor, "Point signature: sgws, hks, wks, sihks")
       ->default_val("sgws")->check(CLI::IsMember({"sgws", "hks", "wks", "sihks"}));
@@ -83,10 +100,80 @@ int main(int argc, char** argv) {
   evaluate->add_flag("--json", ev.json, "Print one JSON object instead of the table");
   evaluate->add_option("--plot", ev.plot_svg, "Write the precision-recall curve as SVG");
 
+  shape::IngestArgs ing;
+  auto* ingest = app.add_subcommand("ingest", "Store meshes (files or folders) in the server");
+  ingest->add_option("PATH", ing.paths, "Mesh files or folders (searched recursively)")->required();
+  ingest->add_option("--labels", ing.labels,
+                     "labels.tsv or .cla giving class labels (default: a folder's own)");
+  ingest->add_option("--jobs", ing.jobs, "Parallel uploads")->default_val(ing.jobs)
+      ->check(CLI::Range(1, 64));
+  ingest->add_flag("--json", ing.json, "Print one JSON object");
+
+  shape::QueryArgs q;
+  auto* query = app.add_subcommand("query", "Rank stored shapes against a mesh or a stored id");
+  query->add_option("MESH", q.mesh, "Mesh file to query with (not stored)");
+  query->add_option("--id", q.id, "Query with a stored shape instead");
+  query->add_option("-k,--top", q.top_k, "Number of matches")->default_val(q.top_k)
+      ->check(CLI::Range(1, 10000));
+  query->add_flag("--exact", q.exact, "Rank every stored shape (skip the index)");
+  query->add_flag("--json", q.json, "Print one JSON object");
+
+  int64_t get_id = 0;
+  std::string get_mesh;
+  bool get_json = false;
+  auto* get = app.add_subcommand("get", "Show one stored shape");
+  get->add_option("ID", get_id, "Shape id")->required();
+  get->add_option("--mesh-out", get_mesh, "Write the stored mesh file here");
+  get->add_flag("--json", get_json, "Print one JSON object");
+
+  int64_t list_after = 0;
+  int list_limit = 100;
+  std::string list_label;
+  bool list_json = false;
+  auto* list = app.add_subcommand("list", "List stored shapes by id");
+  list->add_option("--after", list_after, "Start after this id")->default_val(0);
+  list->add_option("--limit", list_limit, "Most shapes to show")->default_val(list_limit)
+      ->check(CLI::Range(1, 100000000));
+  list->add_option("--label", list_label, "Only shapes with this label");
+  list->add_flag("--json", list_json, "Print one JSON object");
+
+  std::vector<int64_t> delete_ids;
+  auto* del = app.add_subcommand("delete", "Remove stored shapes");
+  del->add_option("ID", delete_ids, "Shape ids")->required();
+
+  shape::TrainArgs tr;
+  auto* train = app.add_subcommand(
+      "train", "Train a new vocabulary on the stored shapes and make it active");
+  train->add_option("--vocab", tr.vocabulary_size, "Vocabulary size (default: server's)");
+  train->add_option("--coding", tr.coding, "hard, soft, uncertainty")
+      ->check(CLI::IsMember({"hard", "soft", "uncertainty"}));
+  train->add_option("--levels", tr.levels, "ISPM levels (-1 = none; default: server's)")
+      ->check(CLI::Range(-1, 7));
+  train->add_option("--combine", tr.combine, "single, sum, spm")
+      ->check(CLI::IsMember({"single", "sum", "spm"}));
+  train->add_option("--distance", tr.distance, "l1, l2, chi2")
+      ->check(CLI::IsMember({"l1", "l2", "chi2"}));
+  train->add_option("--seed", tr.seed, "k-means seed");
+  train->add_option("--restarts", tr.restarts, "k-means restarts")->check(CLI::Range(1, 100));
+  train->add_option("--activate", tr.activate_id, "Make this stored vocabulary active instead");
+  train->add_flag("--json", tr.json, "Print one JSON object");
+
+  bool stats_json = false;
+  auto* stats = app.add_subcommand("stats", "What the server stores");
+  stats->add_flag("--json", stats_json, "Print one JSON object");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  }
+  if (!token_file.empty()) {
+    std::ifstream f(token_file);
+    if (!f) {
+      std::cerr << "error: cannot read the token file '" << token_file << "'\n";
+      return 2;
+    }
+    std::getline(f, conn.token);
   }
   try {
     if (describe->parsed()) {
@@ -98,11 +185,6 @@ int main(int argc, char** argv) {
       return shape::runDescribe(d, std::cout, std::cerr);
     }
     if (evaluate->parsed()) {
-      if (!local) {
-        std::cerr << "error (invalid_argument): evaluate needs --local (the --server form "
-                     "comes with the retrieval service)\n";
-        return 2;
-      }
       ev.options.descriptor.type = shape::parseDescriptorType(ev_descriptor);
       ev.options.descriptor.sgws.scales =
           ev_scales == "authors" ? shape::SgwsScales::kAuthors : shape::SgwsScales::kPaper;
@@ -110,8 +192,23 @@ int main(int argc, char** argv) {
       ev.options.vocabulary.normalize_rows = !raw;
       ev.options.pyramid.combine = shape::parseCombine(ev_combine);
       ev.options.pyramid.distance = shape::parseHistogramDistance(ev_distance);
+      if (!local) return shape::runEvaluateServer(conn, ev, std::cout, std::cerr);
       return shape::runEvaluate(ev, std::cout, std::cerr);
     }
+    if (ingest->parsed()) return shape::runIngest(conn, ing, std::cout, std::cerr);
+    if (query->parsed()) {
+      if (q.mesh.empty() == (q.id == 0)) {
+        std::cerr << "error: query takes a MESH file or --id ID (one of them)\n";
+        return 2;
+      }
+      return shape::runQuery(conn, q, std::cout, std::cerr);
+    }
+    if (get->parsed()) return shape::runGet(conn, get_id, get_mesh, get_json, std::cout, std::cerr);
+    if (list->parsed())
+      return shape::runList(conn, list_after, list_limit, list_label, list_json, std::cout, std::cerr);
+    if (del->parsed()) return shape::runDelete(conn, delete_ids, std::cout, std::cerr);
+    if (train->parsed()) return shape::runTrain(conn, tr, std::cout, std::cerr);
+    if (stats->parsed()) return shape::runStats(conn, stats_json, std::cout, std::cerr);
   } catch (const shape::Error& e) {
     std::cerr << "error (" << shape::errorCodeName(e.code()) << "): " << e.what() << "\n";
     return 1;

@@ -1,5 +1,5 @@
 # One library per layer; each depends only on the layers below it:
-# util -> mesh -> spectral -> descriptors -> bof -> retrieval.
+# util -> mesh -> spectral -> descriptors -> bof -> retrieval -> store, index -> collection.
 
 add_library(shape_util util/error.cpp)
 target_include_directories(shape_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -51,3 +51,24 @@ add_library(shape_retrieval
   retrieval/pipeline.cpp)
 target_link_libraries(shape_retrieval PUBLIC shape_descriptors shape_bof PRIVATE OpenMP::OpenMP_CXX)
 shape_warnings(shape_retrieval)
+
+# Store and index: SQLite and FLANN each behind one header, in one .cpp.
+find_package(SQLite3 REQUIRED)
+find_package(flann CONFIG REQUIRED)
+
+add_library(shape_store store/store.cpp)
+target_link_libraries(shape_store PUBLIC shape_bof PRIVATE SQLite::SQLite3)
+shape_warnings(shape_store)
+
+add_library(shape_index index/index.cpp index/flann_index.cpp)
+target_link_libraries(shape_index PUBLIC shape_bof PRIVATE flann::flann_cpp)
+shape_warnings(shape_index)
+# FLANN's headers trip -Wall/-Wpedantic under g++ 12; they are private to one file.
+set_source_files_properties(index/flann_index.cpp PROPERTIES
+  COMPILE_OPTIONS "-Wno-pedantic;-Wno-unused-parameter;-Wno-unused-variable;-Wno-sign-compare;-Wno-deprecated-declarations;-Wno-unused-but-set-variable;-Wno-maybe-uninitialized;-Wno-nonnull")
+
+# The service's domain logic (no gRPC): collection = store + index + pipeline.
+add_library(shape_collection collection/collection.cpp)
+target_link_libraries(shape_collection PUBLIC shape_retrieval shape_store shape_index
+                      PRIVATE OpenMP::OpenMP_CXX)
+shape_warnings(shape_collection)

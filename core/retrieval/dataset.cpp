@@ -144,4 +144,30 @@ Dataset readDataset(const std::string& folder, const std::string& labels_file) {
   return ds;
 }
 
+std::map<std::string, std::string> readLabelMap(const std::string& path) {
+  if (!fs::exists(path)) throw Error(ErrorCode::kNotFound, "label file '" + path + "' does not exist");
+  std::map<std::string, std::string> out;
+  if (fs::path(path).extension() == ".cla") {
+    for (const auto& [id, cls] : readClaFile(path)) {
+      out["T" + id] = cls;
+      out[id] = cls;
+    }
+    return out;
+  }
+  std::ifstream in(path);
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty() || line[0] == '#') continue;
+    const size_t tab = line.find('\t');
+    if (tab == std::string::npos || tab == 0 || tab + 1 >= line.size())
+      throw Error(ErrorCode::kInvalidArgument, "'" + path + "' line " + std::to_string(line_no) +
+                                                   ": expected '<file name> TAB <class>'");
+    out[line.substr(0, tab)] = line.substr(tab + 1);
+  }
+  return out;
+}
+
 }  // namespace shape

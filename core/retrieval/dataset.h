@@ -3,6 +3,7 @@
 // folder itself or in its meshes/ subfolder.
 #pragma once
 
+#include <map>
 #include <string>
 #include <vector>
 
@@ -29,5 +30,9 @@ Dataset readDataset(const std::string& folder, const std::string& labels_file = 
 
 // Parses a Princeton .cla file into (model id, class name) pairs.
 std::vector<std::pair<std::string, std::string>> readClaFile(const std::string& path);
+
+// Labels of a labels.tsv (file name -> class) or a .cla file ("T<id>" and "<id>" -> class),
+// for labelling files outside a data set folder. Throws Error(kNotFound / kInvalidArgument).
+std::map<std::string, std::string> readLabelMap(const std::string& path);
 
 }  // namespace shape

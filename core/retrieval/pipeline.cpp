@@ -8,6 +8,7 @@
 
 #include "descriptors/spectral_signature.h"
 #include "util/error.h"
+#include "util/hash.h"
 #include "util/timer.h"
 
 namespace shape {
@@ -72,6 +73,22 @@ Eigen::VectorXd shapePyramid(const Eigenbasis& basis, const Eigen::MatrixXd& des
                       options.area_weighted ? &basis.mass : nullptr);
 }
 
+Vocabulary trainInHashOrder(const std::vector<Eigen::MatrixXd>& descriptors,
+                            const std::vector<std::string>& content_hashes,
+                            const VocabularyOptions& options) {
+  if (descriptors.size() != content_hashes.size())
+    throw Error(ErrorCode::kInternal, "trainInHashOrder: one hash per shape is needed");
+  std::vector<size_t> order(descriptors.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return content_hashes[a] < content_hashes[b];
+  });
+  std::vector<Eigen::MatrixXd> sorted;
+  sorted.reserve(order.size());
+  for (size_t i : order) sorted.push_back(descriptors[i]);
+  return trainVocabulary(sorted, options);
+}
+
 Eigen::MatrixXd distanceMatrix(const std::vector<Eigen::VectorXd>& pyramids, int words,
                                const PyramidOptions& options) {
   const int N = static_cast<int>(pyramids.size());
@@ -92,7 +109,7 @@ EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions&
   Stopwatch watch;
 
   std::vector<Eigenbasis> bases(N);
-  std::vector<std::string> errors(N);
+  std::vector<std::string> errors(N), hashes(N);
   std::atomic<int> done{0}, hits{0};
   std::mutex progress_mutex;
 #pragma omp parallel for schedule(dynamic, 1)
@@ -103,6 +120,7 @@ EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions&
       std::ostringstream bytes;
       bytes << in.rdbuf();
       bool hit = false;
+      hashes[i] = contentHash(bytes.str());
       bases[i] = spectrumOf(bytes.str(), dataset.items[i].path, options, cache, &hit);
       if (hit) ++hits;
     } catch (const Error& e) {
@@ -127,7 +145,7 @@ EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions&
   res.seconds["descriptors"] = watch.lap();
   if (progress) progress("descriptors", N, N);
 
-  res.vocabulary = trainVocabulary(desc, options.vocabulary);
+  res.vocabulary = trainInHashOrder(desc, hashes, options.vocabulary);
   res.vocabulary.descriptor = describeOptions(options);
   res.seconds["vocabulary"] = watch.lap();
   if (progress) progress("vocabulary", 1, 1);

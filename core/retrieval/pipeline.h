@@ -62,6 +62,13 @@ Eigenbasis spectrumOf(const std::string& bytes, const std::string& path,
 Eigen::VectorXd shapePyramid(const Eigenbasis& basis, const Eigen::MatrixXd& descriptor,
                              const Vocabulary& vocabulary, const RetrievalOptions& options);
 
+// Trains on the shapes taken in the order of their content hashes (ties by position), so a
+// vocabulary depends on which shapes a collection holds, not on the order they arrived in
+// (the service and evaluate --local then agree whatever order shapes were ingested in).
+Vocabulary trainInHashOrder(const std::vector<Eigen::MatrixXd>& descriptors,
+                            const std::vector<std::string>& content_hashes,
+                            const VocabularyOptions& options);
+
 // N by N distances between pyramid vectors (symmetric, zero diagonal).
 Eigen::MatrixXd distanceMatrix(const std::vector<Eigen::VectorXd>& pyramids, int words,
                                const PyramidOptions& options);

@@ -1,5 +1,7 @@
 #include "retrieval/spectrum_cache.h"
 
+#include "util/hash.h"
+
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -14,14 +16,6 @@ namespace shape {
 namespace {
 
 constexpr char kMagic[8] = {'S', 'H', 'P', 'E', 'I', 'G', '0', '1'};
-
-uint64_t fnv1a(const std::string& s, uint64_t h = 1469598103934665603ull) {
-  for (unsigned char c : s) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
-  return h;
-}
 
 }  // namespace
 
@@ -45,8 +39,8 @@ std::string SpectrumCache::key(const std::string& bytes, const PrepareOptions& p
        << "|ncv=" << e.ncv << "|tol=" << e.tolerance << "|dense=" << e.dense_below;
   char buf[64];
   std::snprintf(buf, sizeof buf, "%016llx%016llx%08zx",
-                static_cast<unsigned long long>(fnv1a(bytes)),
-                static_cast<unsigned long long>(fnv1a(opts.str(), fnv1a(bytes, 7))),
+                static_cast<unsigned long long>(fnv1a64(bytes)),
+                static_cast<unsigned long long>(fnv1a64(opts.str(), fnv1a64(bytes, 7))),
                 bytes.size() & 0xffffffff);
   return buf;
 }

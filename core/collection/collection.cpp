@@ -1,0 +1,454 @@
+#include "collection/collection.h"
+
+#include <algorithm>
+#include <iostream>
+
+#include "descriptors/descriptor.h"
+#include "util/error.h"
+#include "util/timer.h"
+
+namespace shape {
+namespace {
+
+// The options that shape a stored spectrum and descriptor. A database holds features of one
+// kind only; vocabularies and histograms can change freely.
+std::string featureOptions(const RetrievalOptions& o) {
+  const std::string all = describeOptions(o);
+  return all.substr(0, all.find(" vocab="));
+}
+
+void checkTopK(int top_k) {
+  if (top_k < 1 || top_k > Collection::kMaxTopK)
+    throw Error(ErrorCode::kInvalidArgument, "top_k must be 1.." +
+                                                 std::to_string(Collection::kMaxTopK) + ", got " +
+                                                 std::to_string(top_k));
+}
+
+}  // namespace
+
+RetrievalOptions Collection::optionsOf(const RetrievalOptions& base, const VocabularyRecord& v) {
+  RetrievalOptions o = base;
+  o.vocabulary = v.vocabulary.options;
+  o.coding = v.coding;
+  o.pyramid = v.pyramid;
+  o.area_weighted = v.area_weighted;
+  return o;
+}
+
+Eigen::VectorXd Collection::pyramidOf(const ShapeFeatures& f, const VocabularyRecord& v) {
+  const Eigen::MatrixXd codes = encode(f.descriptor, v.vocabulary, v.coding);
+  return buildPyramid(codes, f.phi2, v.pyramid.levels, v.area_weighted ? &f.mass : nullptr);
+}
+
+Collection::Collection(const std::string& db_path, CollectionOptions options)
+    : options_(std::move(options)),
+      index_path_(options_.index_path.empty() ? db_path + ".index" : options_.index_path),
+      store_(std::make_unique<Store>(db_path)) {
+  const std::string features = featureOptions(options_.pipeline);
+  const std::string stored = store_->meta("features");
+  if (stored.empty()) {
+    store_->setMeta("features", features);
+  } else if (stored != features) {
+    throw Error(ErrorCode::kFailedPrecondition,
+                "database '" + db_path + "' holds features made with '" + stored +
+                    "' but this server computes '" + features +
+                    "': use the options the database was made with, or a new --db");
+  }
+  std::lock_guard<std::mutex> lock(write_);
+  reloadState(true);
+}
+
+Collection::~Collection() {
+  try {
+    saveIndex();
+  } catch (const std::exception& e) {
+    std::cerr << "warning: could not save the index: " << e.what() << "\n";
+  }
+}
+
+std::string Collection::indexTag() {
+  return "vocabulary=" + std::to_string(active_ ? active_->id : 0) +
+         " generation=" + std::to_string(store_->generation()) +
+         " shapes=" + std::to_string(entries_.size());
+}
+
+void Collection::reloadState(bool try_index_file) {
+  std::optional<VocabularyRecord> active = store_->activeVocabulary();
+  std::map<int64_t, Entry> entries;
+  std::vector<std::pair<int64_t, Eigen::VectorXd>> pyramids;
+  if (active) {
+    pyramids = store_->histograms(active->id);
+    std::map<int64_t, const Eigen::VectorXd*> by_id;
+    for (const auto& [id, v] : pyramids) by_id[id] = &v;
+    for (const ShapeRecord& r : store_->catalog()) {
+      auto it = by_id.find(r.id);
+      if (it != by_id.end()) entries[r.id] = {r.name, r.label, *it->second};
+    }
+  }
+  std::unique_ptr<PyramidIndex> index;
+  const int words = active ? active->vocabulary.size() : 0;
+  const PyramidOptions pyr = active ? active->pyramid : PyramidOptions{};
+  std::unique_lock<std::shared_mutex> lock(state_);
+  active_ = std::move(active);
+  entries_ = std::move(entries);
+  const std::string tag = indexTag();
+  if (try_index_file) {
+    std::string reason;
+    index = loadIndex(index_path_, tag, pyramids, words, pyr, options_.index, &reason);
+    if (!index)
+      std::cerr << "index file '" << index_path_ << "': " << reason << "; rebuilding\n";
+  }
+  if (!index) {
+    index = buildIndex(pyramids, words, pyr, options_.index);
+    index->save(index_path_, tag);
+  }
+  index_ = std::move(index);
+}
+
+void Collection::saveIndex() {
+  std::unique_lock<std::shared_mutex> lock(state_);
+  if (index_) index_->save(index_path_, indexTag());
+}
+
+void Collection::checkWritable() const {
+  if (shutting_down_)
+    throw Error(ErrorCode::kUnavailable, "the server is shutting down and takes no new writes");
+}
+
+ShapeFeatures Collection::computeFeatures(const std::string& bytes, const std::string& format_in,
+                                          const std::string& name, PreparedMesh* prepared,
+                                          std::map<std::string, double>* seconds) const {
+  if (bytes.empty()) throw Error(ErrorCode::kInvalidMesh, "the mesh is empty (no bytes sent)");
+  if (static_cast<int64_t>(bytes.size()) > options_.max_mesh_bytes)
+    throw Error(ErrorCode::kResourceExhausted,
+                "the mesh is " + std::to_string(bytes.size()) + " bytes, above the limit of " +
+                    std::to_string(options_.max_mesh_bytes) + " (server flag --max-mesh-mb)");
+  std::string format = format_in.empty() ? formatFromPath(name) : format_in;
+  Stopwatch watch;
+  PreparedMesh pm = loadMeshFromBytes(bytes, format, options_.pipeline.prepare);
+  if (pm.mesh.numVertices() > options_.max_vertices)
+    throw Error(ErrorCode::kResourceExhausted,
+                "the mesh has " + std::to_string(pm.mesh.numVertices()) +
+                    " vertices, above the limit of " + std::to_string(options_.max_vertices) +
+                    " (server flag --max-vertices; or simplify it first)");
+  if (seconds) (*seconds)["read"] = watch.lap();
+  const Eigenbasis basis =
+      computeEigenbasis(pm.mesh, eigenOptionsFor(options_.pipeline, pm.mesh.numVertices()));
+  if (seconds) (*seconds)["spectrum"] = watch.lap();
+  ShapeFeatures f;
+  f.descriptor = computeDescriptor(basis, options_.pipeline.descriptor);
+  if (seconds) (*seconds)["descriptor"] = watch.lap();
+  f.eigenvalues = basis.values;
+  f.phi2 = secondEigenvector(basis);
+  f.mass = basis.mass;
+  f.max_residual = basis.max_residual;
+  if (options_.keep_spectra) f.vectors = basis.vectors;
+  if (prepared) *prepared = std::move(pm);
+  return f;
+}
+
+IngestResult Collection::ingest(const IngestInput& in, const CancelFn& cancelled) {
+  checkWritable();
+  if (in.name.empty()) throw Error(ErrorCode::kInvalidArgument, "a shape needs a name");
+  if (in.name.size() > 1024)
+    throw Error(ErrorCode::kInvalidArgument, "the name is longer than 1024 bytes");
+  IngestResult out;
+  if (static_cast<int64_t>(in.bytes.size()) <= options_.max_mesh_bytes) {
+    if (auto existing = store_->findDuplicate(in.bytes)) {
+      out.id = *existing;
+      out.duplicate = true;
+      const ShapeRecord r = store_->getShape(*existing, false);
+      out.repairs = r.repairs;
+      out.vertices = r.vertices;
+      out.faces = r.faces;
+      return out;
+    }
+  }
+  PreparedMesh pm;
+  ShapeFeatures features;
+  try {
+    features = computeFeatures(in.bytes, in.format, in.name, &pm, &out.seconds);
+  } catch (const Error& e) {
+    throw Error(e.code(), "'" + in.name + "': " + e.what());
+  }
+  ShapeRecord rec;
+  rec.name = in.name;
+  rec.label = in.label;
+  rec.metadata = in.metadata;
+  rec.format = pm.read.format;
+  rec.vertices = pm.mesh.numVertices();
+  rec.faces = pm.mesh.numFaces();
+  rec.repairs = {pm.repairs.duplicate_vertices, pm.repairs.unreferenced_vertices,
+                 pm.repairs.degenerate_faces,   pm.repairs.duplicate_faces,
+                 pm.repairs.components,         pm.read.polygons_triangulated};
+  out.repairs = rec.repairs;
+  out.vertices = rec.vertices;
+  out.faces = rec.faces;
+
+  std::lock_guard<std::mutex> lock(write_);
+  checkWritable();
+  if (cancelled && cancelled())
+    throw Error(ErrorCode::kCancelled, "the client went away before '" + in.name + "' was stored");
+  Stopwatch watch;
+  std::optional<VocabularyRecord> active;
+  {
+    std::shared_lock<std::shared_mutex> state(state_);
+    active = active_;
+  }
+  Eigen::VectorXd histogram;
+  if (active) histogram = pyramidOf(features, *active);
+  out.seconds["histogram"] = watch.lap();
+  bool duplicate = false;
+  out.id = store_->insertShape(rec, in.bytes, features, active ? active->id : 0,
+                               active ? &histogram : nullptr, &duplicate);
+  out.duplicate = duplicate;
+  out.seconds["store"] = watch.lap();
+  if (!duplicate && active) {
+    std::unique_lock<std::shared_mutex> state(state_);
+    entries_[out.id] = {rec.name, rec.label, histogram};
+    if (chooseIndexKind(static_cast<int64_t>(entries_.size()), options_.index) !=
+        parseIndexKind(index_->name())) {
+      std::vector<std::pair<int64_t, Eigen::VectorXd>> pyramids;
+      for (const auto& [id, e] : entries_) pyramids.emplace_back(id, e.pyramid);
+      index_ = buildIndex(pyramids, active->vocabulary.size(), active->pyramid, options_.index);
+    } else {
+      index_->add(out.id, histogram);
+    }
+    out.seconds["index"] = watch.lap();
+  }
+  return out;
+}
+
+QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int top_k,
+                             bool exact) const {
+  Stopwatch watch;
+  QueryResult out;
+  out.vocabulary_id = active_->id;
+  const int words = active_->vocabulary.size();
+  const PyramidOptions& p = active_->pyramid;
+  std::vector<int64_t> ids;
+  const int want = top_k + (exclude ? 1 : 0);
+  if (exact || index_->name() == "exact" ||
+      static_cast<int64_t>(entries_.size()) <= std::max(want, options_.candidates)) {
+    for (const auto& [id, e] : entries_) ids.push_back(id);
+  } else {
+    for (const Candidate& c : index_->search(query, std::max(options_.candidates, 20 * want)))
+      ids.push_back(c.id);
+  }
+  struct Scored {
+    int64_t id;
+    double d;
+  };
+  std::vector<Scored> scored;
+  scored.reserve(ids.size());
+  for (int64_t id : ids) {
+    if (id == exclude) continue;
+    auto it = entries_.find(id);
+    if (it == entries_.end()) continue;
+    scored.push_back({id, pyramidDistance(query, it->second.pyramid, words, p)});
+  }
+  out.candidates = static_cast<int>(scored.size());
+  const size_t k = std::min<size_t>(static_cast<size_t>(top_k), scored.size());
+  std::partial_sort(scored.begin(), scored.begin() + static_cast<long>(k), scored.end(),
+                    [](const Scored& a, const Scored& b) {
+                      return a.d < b.d || (a.d == b.d && a.id < b.id);
+                    });
+  for (size_t r = 0; r < k; ++r) {
+    const Entry& e = entries_.at(scored[r].id);
+    out.matches.push_back({scored[r].id, e.name, e.label, scored[r].d,
+                           levelDistances(query, e.pyramid, words, p)});
+  }
+  out.seconds = watch.lap();
+  return out;
+}
+
+QueryResult Collection::queryById(int64_t id, int top_k, bool exact) {
+  checkTopK(top_k);
+  Stopwatch watch;
+  std::shared_lock<std::shared_mutex> lock(state_);
+  auto it = entries_.find(id);
+  if (it == entries_.end()) {
+    lock.unlock();
+    store_->getShape(id, false);  // throws kNotFound for an unknown id
+    throw Error(ErrorCode::kNotTrained,
+                "no vocabulary is trained yet: call TrainVocabulary (shape-client train) first");
+  }
+  QueryResult r = rank(it->second.pyramid, id, top_k, exact);
+  r.seconds = watch.lap();
+  return r;
+}
+
+QueryResult Collection::queryByMesh(const std::string& bytes, const std::string& format,
+                                    int top_k, bool exact) {
+  checkTopK(top_k);
+  Stopwatch watch;
+  {
+    std::shared_lock<std::shared_mutex> lock(state_);
+    if (!active_)
+      throw Error(ErrorCode::kNotTrained,
+                  "no vocabulary is trained yet: call TrainVocabulary (shape-client train) first");
+  }
+  const ShapeFeatures f = computeFeatures(bytes, format, "", nullptr, nullptr);
+  std::shared_lock<std::shared_mutex> lock(state_);
+  if (!active_) throw Error(ErrorCode::kNotTrained, "no vocabulary is trained yet");
+  QueryResult r = rank(pyramidOf(f, *active_), 0, top_k, exact);
+  r.seconds = watch.lap();
+  return r;
+}
+
+ShapeRecord Collection::get(int64_t id, bool with_mesh) { return store_->getShape(id, with_mesh); }
+
+std::vector<ShapeRecord> Collection::list(int64_t after_id, int page_size,
+                                          const std::string& label, int64_t* total) {
+  if (page_size < 1 || page_size > 1000)
+    throw Error(ErrorCode::kInvalidArgument,
+                "page_size must be 1..1000, got " + std::to_string(page_size));
+  return store_->listShapes(after_id, page_size, label, total);
+}
+
+bool Collection::hasHistogram(int64_t id) const {
+  std::shared_lock<std::shared_mutex> lock(state_);
+  return entries_.count(id) > 0;
+}
+
+void Collection::remove(int64_t id) {
+  checkWritable();
+  std::lock_guard<std::mutex> lock(write_);
+  store_->deleteShape(id);
+  std::unique_lock<std::shared_mutex> state(state_);
+  entries_.erase(id);
+  if (index_) index_->remove(id);
+}
+
+VocabularyRecord Collection::train(const TrainParams& params, const CancelFn& cancelled,
+                                   std::map<std::string, double>* seconds) {
+  checkWritable();
+  std::lock_guard<std::mutex> lock(write_);
+  Stopwatch watch;
+  auto lap = [&](const char* stage) {
+    const double s = watch.lap();
+    if (seconds) (*seconds)[stage] = s;
+  };
+  auto check_cancel = [&] {
+    if (cancelled && cancelled())
+      throw Error(ErrorCode::kCancelled, "training was cancelled; nothing was stored");
+  };
+
+  VocabularyRecord rec;
+  std::vector<std::pair<int64_t, Eigen::VectorXd>> histograms;
+  if (params.activate_id > 0) {
+    rec = store_->getVocabulary(params.activate_id);
+    const auto missing = store_->shapesWithoutHistogram(rec.id);
+    const auto features = store_->loadFeatures(missing);
+    lap("load");
+    for (const auto& [id, f] : features) histograms.emplace_back(id, pyramidOf(f, rec));
+    lap("histograms");
+    check_cancel();
+    store_->activateVocabulary(rec.id, histograms);
+  } else {
+    RetrievalOptions o = options_.pipeline;
+    if (params.vocabulary_size) {
+      if (params.vocabulary_size < 2 || params.vocabulary_size > 4096)
+        throw Error(ErrorCode::kInvalidArgument, "vocabulary_size must be 2..4096");
+      o.vocabulary.size = params.vocabulary_size;
+    }
+    if (!params.coding.empty()) o.coding = parseCoding(params.coding);
+    if (!params.combine.empty()) o.pyramid.combine = parseCombine(params.combine);
+    if (!params.distance.empty()) o.pyramid.distance = parseHistogramDistance(params.distance);
+    if (params.levels < -1 || params.levels > 7)
+      throw Error(ErrorCode::kInvalidArgument, "levels must be 0..7 (-1 for none)");
+    if (params.levels) o.pyramid.levels = std::max(0, params.levels);
+    if (params.seed) o.vocabulary.seed = params.seed;
+    if (params.restarts < 0 || params.restarts > 100)
+      throw Error(ErrorCode::kInvalidArgument, "restarts must be 1..100");
+    if (params.restarts) o.vocabulary.restarts = params.restarts;
+    if (params.max_samples < 0) throw Error(ErrorCode::kInvalidArgument, "max_samples must be positive");
+    if (params.max_samples) o.vocabulary.max_samples = params.max_samples;
+
+    const auto features = store_->loadFeatures();
+    lap("load");
+    if (features.empty())
+      throw Error(ErrorCode::kFailedPrecondition,
+                  "the collection is empty: ingest shapes before training a vocabulary");
+    std::map<int64_t, std::string> hash_of;
+    for (const ShapeRecord& r : store_->catalog()) hash_of[r.id] = r.content_hash;
+    std::vector<Eigen::MatrixXd> descriptors;
+    std::vector<std::string> hashes;
+    descriptors.reserve(features.size());
+    for (const auto& [id, f] : features) {
+      descriptors.push_back(f.descriptor);
+      hashes.push_back(hash_of[id]);
+    }
+    check_cancel();
+    rec.vocabulary = trainInHashOrder(descriptors, hashes, o.vocabulary);
+    rec.vocabulary.descriptor = describeOptions(o);
+    rec.coding = o.coding;
+    rec.pyramid = o.pyramid;
+    rec.area_weighted = o.area_weighted;
+    rec.options = describeOptions(o);
+    lap("vocabulary");
+    check_cancel();
+    histograms.resize(features.size());
+#pragma omp parallel for schedule(dynamic, 8)
+    for (size_t i = 0; i < features.size(); ++i)
+      histograms[i] = {features[i].first, pyramidOf(features[i].second, rec)};
+    lap("histograms");
+    check_cancel();
+    rec.id = store_->insertVocabulary(rec, histograms, true);
+  }
+  lap("store");
+  reloadState(false);
+  lap("index");
+  return store_->getVocabulary(rec.id);
+}
+
+CollectionStats Collection::stats() {
+  CollectionStats s;
+  s.shapes = store_->countShapes();
+  s.labelled = store_->countLabelled();
+  s.vocabularies = store_->countVocabularies();
+  s.database_bytes = store_->fileBytes();
+  s.schema_version = store_->schemaVersion();
+  s.defaults = describeOptions(options_.pipeline);
+  std::shared_lock<std::shared_mutex> lock(state_);
+  s.active = active_;
+  if (s.active) s.active->histograms = static_cast<int>(entries_.size());
+  s.index = index_ ? index_->name() : "none";
+  s.indexed = index_ ? index_->size() : 0;
+  return s;
+}
+
+CollectionEvaluation Collection::evaluate(const CancelFn& cancelled) {
+  Stopwatch watch;
+  std::shared_lock<std::shared_mutex> lock(state_);
+  if (!active_)
+    throw Error(ErrorCode::kNotTrained,
+                "no vocabulary is trained yet: call TrainVocabulary (shape-client train) first");
+  std::vector<Eigen::VectorXd> pyramids;
+  std::vector<int> labels;
+  std::vector<std::string> classes;
+  std::map<std::string, int> class_index;
+  for (const auto& [id, e] : entries_) {
+    if (e.label.empty()) continue;
+    auto it = class_index.find(e.label);
+    if (it == class_index.end()) {
+      it = class_index.emplace(e.label, static_cast<int>(classes.size())).first;
+      classes.push_back(e.label);
+    }
+    pyramids.push_back(e.pyramid);
+    labels.push_back(it->second);
+  }
+  if (pyramids.size() < 2)
+    throw Error(ErrorCode::kFailedPrecondition,
+                "evaluation needs at least two labelled shapes; ingest them with labels");
+  if (cancelled && cancelled()) throw Error(ErrorCode::kCancelled, "evaluation was cancelled");
+  CollectionEvaluation out;
+  const Eigen::MatrixXd D = distanceMatrix(pyramids, active_->vocabulary.size(), active_->pyramid);
+  out.report = evaluateRetrieval(D, labels, classes);
+  out.shapes = static_cast<int>(pyramids.size());
+  out.vocabulary_id = active_->id;
+  out.seconds = watch.lap();
+  return out;
+}
+
+}  // namespace shape

@@ -1,0 +1,161 @@
+// The retrieval service's domain logic, free of gRPC: a stored collection of shapes (Store),
+// the active vocabulary and every shape's pyramid under it in memory, and the candidate
+// index (PyramidIndex). The gRPC service in server/ is a thin adapter over this class, and
+// tests and benchmarks call it directly.
+//
+// Concurrency: any number of queries run at once (shared lock on the in-memory state);
+// writes (ingest commit, delete, train) are serialised; the expensive part of an ingest (the
+// spectrum) runs before the write lock is taken, so ingests overlap on several cores.
+// Failures are shape::Error; none leaves the store changed.
+#pragma once
+
+#include <Eigen/Core>
+#include <atomic>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <shared_mutex>
+#include <string>
+#include <vector>
+
+#include "index/index.h"
+#include "retrieval/measures.h"
+#include "retrieval/pipeline.h"
+#include "store/store.h"
+
+namespace shape {
+
+struct CollectionOptions {
+  RetrievalOptions pipeline;              // what new shapes and vocabularies get
+  IndexOptions index;                     // candidate index (exact below 5,000 shapes)
+  int64_t max_mesh_bytes = 64ll << 20;    // larger meshes: Error(kResourceExhausted)
+  int max_vertices = 250000;              // after reading; larger: Error(kResourceExhausted)
+  bool keep_spectra = false;              // store whole eigenvector matrices too
+  std::string index_path;                 // "" = the database path + ".index"
+  int candidates = 200;                   // index candidates re-ranked exactly per query
+                                          // (at least 20 x top_k)
+};
+
+struct IngestInput {
+  std::string name;
+  std::string format;  // "" = from the name's extension, then from the content
+  std::string label;
+  std::map<std::string, std::string> metadata;
+  std::string bytes;
+};
+
+struct IngestResult {
+  int64_t id = 0;
+  bool duplicate = false;
+  StoredRepairs repairs;
+  int vertices = 0, faces = 0;
+  std::map<std::string, double> seconds;
+};
+
+struct TrainParams {  // 0 / "" = the collection's default
+  int vocabulary_size = 0;
+  std::string coding, combine, distance;
+  int levels = 0;     // -1 = no partitions
+  unsigned seed = 0;
+  int restarts = 0;
+  int max_samples = 0;
+  int64_t activate_id = 0;  // instead of training, activate this stored vocabulary
+};
+
+struct QueryMatch {
+  int64_t id = 0;
+  std::string name, label;
+  double distance = 0;
+  std::vector<double> level_distances;
+};
+
+struct QueryResult {
+  std::vector<QueryMatch> matches;
+  int64_t vocabulary_id = 0;
+  int candidates = 0;
+  double seconds = 0;
+};
+
+struct CollectionStats {
+  int64_t shapes = 0, labelled = 0, indexed = 0, database_bytes = 0;
+  int vocabularies = 0;
+  std::optional<VocabularyRecord> active;
+  std::string index, defaults;
+  int schema_version = 0;
+};
+
+struct CollectionEvaluation {
+  RetrievalReport report;
+  int shapes = 0;
+  int64_t vocabulary_id = 0;
+  double seconds = 0;
+};
+
+// Returns true when the caller has gone (cancelled, deadline passed): stop, change nothing.
+using CancelFn = std::function<bool()>;
+
+class Collection {
+ public:
+  static constexpr int kMaxTopK = 10000;
+
+  // Opens (or creates) the database, loads the active vocabulary's pyramids and loads the
+  // index file or rebuilds it. Throws Error(kIo) for an unusable database and
+  // Error(kFailedPrecondition) when the database was made with other feature options.
+  Collection(const std::string& db_path, CollectionOptions options = {});
+  ~Collection();
+
+  IngestResult ingest(const IngestInput& input, const CancelFn& cancelled = {});
+  QueryResult queryById(int64_t id, int top_k, bool exact = false);
+  QueryResult queryByMesh(const std::string& bytes, const std::string& format, int top_k,
+                          bool exact = false);
+  ShapeRecord get(int64_t id, bool with_mesh);
+  std::vector<ShapeRecord> list(int64_t after_id, int page_size, const std::string& label,
+                                int64_t* total);
+  void remove(int64_t id);
+  // Whether the shape has a histogram under the active vocabulary.
+  bool hasHistogram(int64_t id) const;
+  VocabularyRecord train(const TrainParams& params, const CancelFn& cancelled = {},
+                         std::map<std::string, double>* seconds = nullptr);
+  CollectionStats stats();
+  CollectionEvaluation evaluate(const CancelFn& cancelled = {});
+
+  // Writes the index file for the current state (also done after training and on close).
+  void saveIndex();
+  // From now on writes fail with Error(kUnavailable); reads keep working.
+  void beginShutdown() { shutting_down_ = true; }
+  Store& store() { return *store_; }
+  const CollectionOptions& options() const { return options_; }
+
+  // The pyramid of a shape's stored features under a vocabulary record.
+  static Eigen::VectorXd pyramidOf(const ShapeFeatures& features, const VocabularyRecord& v);
+  // The retrieval options a vocabulary record's histograms were made with.
+  static RetrievalOptions optionsOf(const RetrievalOptions& base, const VocabularyRecord& v);
+
+ private:
+  struct Entry {
+    std::string name, label;
+    Eigen::VectorXd pyramid;
+  };
+  ShapeFeatures computeFeatures(const std::string& bytes, const std::string& format,
+                                const std::string& name, PreparedMesh* prepared,
+                                std::map<std::string, double>* seconds) const;
+  // Replaces the in-memory state with the store's active vocabulary (caller holds write_).
+  void reloadState(bool try_index_file);
+  std::string indexTag();
+  QueryResult rank(const Eigen::VectorXd& query, int64_t exclude, int top_k, bool exact) const;
+  void checkWritable() const;
+
+  CollectionOptions options_;
+  std::string index_path_;
+  std::unique_ptr<Store> store_;
+  std::mutex write_;                    // serialises every change
+  mutable std::shared_mutex state_;     // guards the members below
+  std::optional<VocabularyRecord> active_;
+  std::map<int64_t, Entry> entries_;    // every shape with a histogram under active_
+  std::unique_ptr<PyramidIndex> index_;
+  std::atomic<bool> shutting_down_{false};
+};
+
+}  // namespace shape
