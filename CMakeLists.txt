@@ -18,6 +18,8 @@ find_package(OpenMesh REQUIRED CONFIG)
 find_package(OpenMP REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3 CONFIG REQUIRED)
+find_package(SQLite3 REQUIRED)         # core/store only
+find_package(flann CONFIG REQUIRED)     # core/index only
 # The service layers only (core/ never includes gRPC or protobuf headers).
 find_package(Protobuf REQUIRED)
 find_package(gRPC CONFIG REQUIRED)

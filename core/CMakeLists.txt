@@ -53,8 +53,6 @@ target_link_libraries(shape_retrieval PUBLIC shape_descriptors shape_bof PRIVATE
 shape_warnings(shape_retrieval)
 
 # Store and index: SQLite and FLANN each behind one header, in one .cpp.
-find_package(SQLite3 REQUIRED)
-find_package(flann CONFIG REQUIRED)
 
 add_library(shape_store store/store.cpp)
 target_link_libraries(shape_store PUBLIC shape_bof PRIVATE SQLite::SQLite3)

@@ -23,3 +23,10 @@ target_compile_definitions(describe_test PRIVATE SHAPE_CLIENT_BINARY="$<TARGET_F
 add_dependencies(describe_test shape-client)
 shape_test(retrieval_test retrieval_test.cpp)
 target_link_libraries(retrieval_test PRIVATE shape_retrieval)
+shape_test(store_test store_test.cpp)
+target_link_libraries(store_test PRIVATE shape_store shape_index SQLite::SQLite3)
+shape_test(service_test service_test.cpp)
+target_link_libraries(service_test PRIVATE shape_proto shape_store shape_mesh)
+target_compile_definitions(service_test PRIVATE
+  SHAPE_SERVER_BINARY="$<TARGET_FILE:shape-server>" SHAPE_CLIENT_BINARY="$<TARGET_FILE:shape-client>")
+add_dependencies(service_test shape-server shape-client)

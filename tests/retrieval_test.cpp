@@ -149,32 +149,10 @@ TEST(Vocabulary, SavesAndLoadsEveryOptionAndRejectsCorruptFiles) {
   EXPECT_THROW(loadVocabulary(dir.file("bad2.txt")), Error);
 }
 
-// Three classes of capsules (different proportions), four poses each (bent at the middle
-// by 0 to 1.5 rad), each pose meshed at a different resolution.
-void writeArticulatedSet(const test::TempDir& dir, std::string* labels, std::string* cla) {
-  const double radius[3] = {0.2, 0.45, 0.7}, length[3] = {3.0, 1.2, 0.2};
-  const int res[4][2] = {{24, 40}, {20, 48}, {28, 36}, {22, 44}};
-  std::ostringstream tsv, c;
-  c << "PSB 1\n3 12\n";
-  for (int k = 0; k < 3; ++k) {
-    c << "\nclass" << k << " 0 4\n";
-    for (int p = 0; p < 4; ++p) {
-      const int id = k * 4 + p;
-      const Mesh m = bendMesh(capsule(radius[k], length[k], res[p][0], res[p][1]),
-                              length[k] / 2, 0.5 * p, 0.6);
-      writeMesh(dir.file("T" + std::to_string(id) + ".off"), m);
-      tsv << "T" << id << ".off\tclass" << k << "\n";
-      c << id << "\n";
-    }
-  }
-  *labels = tsv.str();
-  *cla = c.str();
-}
-
 TEST(Evaluation, SyntheticArticulatedSetIsRetrievedPerfectly) {
   test::TempDir dir("articulated");
   std::string labels, cla;
-  writeArticulatedSet(dir, &labels, &cla);
+  test::writeArticulatedSet(dir, &labels, &cla);
   test::writeText(dir.file("labels.tsv"), labels);
   const Dataset ds = readDataset(dir.path().string());
   ASSERT_EQ(ds.items.size(), 12u);
@@ -188,8 +166,8 @@ TEST(Evaluation, SyntheticArticulatedSetIsRetrievedPerfectly) {
 TEST(Dataset, ClaAndTsvGiveTheSameResult) {
   test::TempDir a("cla"), b("tsv");
   std::string labels, cla;
-  writeArticulatedSet(a, &labels, &cla);
-  writeArticulatedSet(b, &labels, &cla);
+  test::writeArticulatedSet(a, &labels, &cla);
+  test::writeArticulatedSet(b, &labels, &cla);
   test::writeText(a.file("test.cla"), cla);
   test::writeText(b.file("labels.tsv"), labels);
   const Dataset da = readDataset(a.path().string()), db = readDataset(b.path().string());

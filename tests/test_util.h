@@ -8,7 +8,11 @@
 #include <random>
 #include <string>
 
+#include <sstream>
+
 #include "mesh/mesh.h"
+#include "mesh/primitives.h"
+#include "mesh/write_mesh.h"
 
 namespace shape::test {
 
@@ -117,6 +121,28 @@ inline void writeBinaryPly(const std::string& path, const Mesh& m) {
       o.write(reinterpret_cast<const char*>(&i), 4);
     }
   }
+}
+
+// Three classes of capsules (different proportions), four poses each (bent at the middle
+// by 0 to 1.5 rad), each pose meshed at a different resolution.
+inline void writeArticulatedSet(const TempDir& dir, std::string* labels, std::string* cla) {
+  const double radius[3] = {0.2, 0.45, 0.7}, length[3] = {3.0, 1.2, 0.2};
+  const int res[4][2] = {{24, 40}, {20, 48}, {28, 36}, {22, 44}};
+  std::ostringstream tsv, c;
+  c << "PSB 1\n3 12\n";
+  for (int k = 0; k < 3; ++k) {
+    c << "\nclass" << k << " 0 4\n";
+    for (int p = 0; p < 4; ++p) {
+      const int id = k * 4 + p;
+      const Mesh m = bendMesh(capsule(radius[k], length[k], res[p][0], res[p][1]),
+                              length[k] / 2, 0.5 * p, 0.6);
+      writeMesh(dir.file("T" + std::to_string(id) + ".off"), m);
+      tsv << "T" << id << ".off\tclass" << k << "\n";
+      c << id << "\n";
+    }
+  }
+  *labels = tsv.str();
+  *cla = c.str();
 }
 
 }  // namespace shape::test

@@ -1,0 +1,538 @@
+// The service end to end on loopback: the real shape-server binary started by the test,
+// driven through the generated stub and through the shape-client binary.
+#include <grpcpp/generic/generic_stub.h>
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <fcntl.h>
+
+#include <fstream>
+#include <future>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "mesh/primitives.h"
+#include "mesh/write_mesh.h"
+#include "shape_retrieval.grpc.pb.h"
+#include "store/store.h"
+#include "test_util.h"
+
+extern char** environ;
+
+namespace shape {
+namespace {
+
+using v1::ShapeRetrieval;
+
+std::string readAll(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// A mesh file's bytes: a torus whose resolution makes each one distinct.
+std::string torusOff(int nu, int nv, double r = 0.35) {
+  test::TempDir dir("torus");
+  writeMesh(dir.file("t.off"), torus(1.0, r, nu, nv));
+  return readAll(dir.file("t.off"));
+}
+
+class ServerProcess {
+ public:
+  ServerProcess(const std::string& db, std::vector<std::string> extra = {}) : db_(db) {
+    start(std::move(extra));
+  }
+  ~ServerProcess() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  void start(std::vector<std::string> extra) {
+    port_file_ = db_ + ".port";
+    std::remove(port_file_.c_str());
+    std::vector<std::string> args = {SHAPE_SERVER_BINARY, "--db", db_, "--listen", "127.0.0.1:0",
+                                     "--port-file", port_file_, "--grace", "10"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    const std::string log = db_ + ".log";
+    posix_spawn_file_actions_addopen(&actions, 2, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    ASSERT_EQ(posix_spawn(&pid_, args[0].c_str(), &actions, nullptr, argv.data(), environ), 0);
+    posix_spawn_file_actions_destroy(&actions);
+    for (int i = 0; i < 600; ++i) {
+      std::ifstream f(port_file_);
+      if (f >> port_ && port_ > 0) break;
+      int status = 0;
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        FAIL() << "shape-server exited at start: " << readAll(log);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    ASSERT_GT(port_, 0) << "shape-server did not start: " << readAll(log);
+    channel_ = grpc::CreateChannel(address(), grpc::InsecureChannelCredentials());
+    stub_ = ShapeRetrieval::NewStub(channel_);
+  }
+  // SIGTERM and wait; returns the exit status.
+  int stop() {
+    ::kill(pid_, SIGTERM);
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    pid_ = -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  void kill9() {
+    ::kill(pid_, SIGKILL);
+    waitpid(pid_, nullptr, 0);
+    pid_ = -1;
+  }
+  std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
+  ShapeRetrieval::Stub& stub() { return *stub_; }
+  std::shared_ptr<grpc::Channel> channel() { return channel_; }
+
+ private:
+  std::string db_, port_file_;
+  pid_t pid_ = -1;
+  int port_ = 0;
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<ShapeRetrieval::Stub> stub_;
+};
+
+std::unique_ptr<grpc::ClientContext> ctx(const std::string& token = "", double seconds = 60) {
+  auto c = std::make_unique<grpc::ClientContext>();
+  c->set_deadline(std::chrono::system_clock::now() +
+                  std::chrono::milliseconds(static_cast<int>(seconds * 1000)));
+  if (!token.empty()) c->AddMetadata("authorization", "Bearer " + token);
+  return c;
+}
+
+grpc::Status ingest(ShapeRetrieval::Stub& stub, const std::string& name, const std::string& bytes,
+                    const std::string& label, v1::IngestReply* reply,
+                    const std::string& token = "") {
+  auto c = ctx(token);
+  auto w = stub.Ingest(c.get(), reply);
+  v1::IngestChunk first;
+  first.mutable_header()->set_name(name);
+  first.mutable_header()->set_label(label);
+  (*first.mutable_header()->mutable_metadata())["origin"] = "test";
+  // Two chunks, to exercise reassembly.
+  first.set_data(bytes.substr(0, bytes.size() / 2));
+  w->Write(first);
+  v1::IngestChunk second;
+  second.set_data(bytes.substr(bytes.size() / 2));
+  w->Write(second);
+  w->WritesDone();
+  return w->Finish();
+}
+
+v1::StatsReply stats(ShapeRetrieval::Stub& stub) {
+  v1::StatsReply r;
+  auto c = ctx();
+  EXPECT_TRUE(stub.Stats(c.get(), v1::StatsRequest(), &r).ok());
+  return r;
+}
+
+grpc::Status train(ShapeRetrieval::Stub& stub, int words, v1::TrainReply* reply,
+                   const std::string& token = "") {
+  v1::TrainRequest req;
+  req.set_vocabulary_size(words);
+  auto c = ctx(token, 300);
+  return stub.TrainVocabulary(c.get(), req, reply);
+}
+
+grpc::Status queryId(ShapeRetrieval::Stub& stub, int64_t id, int k, v1::QueryReply* reply) {
+  v1::QueryRequest req;
+  req.set_id(id);
+  req.set_top_k(k);
+  auto c = ctx();
+  return stub.Query(c.get(), req, reply);
+}
+
+// grpc.health.v1.Health/Check with an empty request, through the generic stub (no generated
+// health code is needed): the raw response bytes.
+std::string healthStatus(std::shared_ptr<grpc::Channel> channel) {
+  grpc::GenericStub generic(channel);
+  grpc::ClientContext c;
+  c.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  grpc::ByteBuffer request, response;
+  grpc::Slice empty("");
+  request = grpc::ByteBuffer(&empty, 1);
+  std::promise<grpc::Status> done;
+  generic.UnaryCall(&c, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request, &response,
+                    [&](grpc::Status s) { done.set_value(s); });
+  if (!done.get_future().get().ok()) return "failed";
+  std::vector<grpc::Slice> slices;
+  response.Dump(&slices);
+  std::string out;
+  for (const auto& sl : slices) out.append(reinterpret_cast<const char*>(sl.begin()), sl.size());
+  return out;
+}
+
+// Runs shape-client with arguments; returns its exit code, stdout in *out.
+int runClient(const std::string& args, std::string* out) {
+  test::TempDir dir("client-out");
+  const std::string cmd = std::string(SHAPE_CLIENT_BINARY) + " " + args + " > " +
+                          dir.file("out") + " 2> " + dir.file("err");
+  const int rc = std::system(cmd.c_str());
+  *out = readAll(dir.file("out"));
+  if (WEXITSTATUS(rc) != 0) *out += readAll(dir.file("err"));
+  return WEXITSTATUS(rc);
+}
+
+TEST(Service, IngestTrainQueryDeleteAndRestart) {
+  test::TempDir dir("service");
+  std::string labels, cla;
+  test::writeArticulatedSet(dir, &labels, &cla);
+  const std::string db = dir.file("shapes.db");
+  std::vector<int64_t> ids;
+  v1::QueryReply before_restart;
+  {
+    ServerProcess server(db);
+    auto& stub = server.stub();
+    // The standard health service says SERVING (response field 1 = 1), and the collection
+    // starts empty.
+    EXPECT_EQ(healthStatus(server.channel()), std::string("\x08\x01", 2));
+    EXPECT_EQ(stats(stub).shapes(), 0);
+    for (int i = 0; i < 12; ++i) {
+      v1::IngestReply r;
+      const std::string name = "T" + std::to_string(i) + ".off";
+      const grpc::Status s = ingest(stub, name, readAll(dir.file(name)), "class" + std::to_string(i / 4), &r);
+      ASSERT_TRUE(s.ok()) << s.error_message();
+      EXPECT_FALSE(r.duplicate());
+      EXPECT_GT(r.vertices(), 100);
+      ids.push_back(r.id());
+    }
+    // The same bytes again are recognised, not stored twice.
+    v1::IngestReply dup;
+    ASSERT_TRUE(ingest(stub, "again.off", readAll(dir.file("T3.off")), "", &dup).ok());
+    EXPECT_TRUE(dup.duplicate());
+    EXPECT_EQ(dup.id(), ids[3]);
+    EXPECT_EQ(stats(stub).shapes(), 12);
+
+    v1::TrainReply tr;
+    ASSERT_TRUE(train(stub, 16, &tr).ok());
+    EXPECT_EQ(tr.vocabulary().size(), 16);
+    EXPECT_EQ(tr.vocabulary().histograms(), 12);
+
+    // Query by id: another pose of the same capsule comes first.
+    ASSERT_TRUE(queryId(stub, ids[5], 11, &before_restart).ok());
+    ASSERT_EQ(before_restart.matches_size(), 11);
+    EXPECT_EQ(before_restart.matches(0).label(), "class1");
+    for (const auto& m : before_restart.matches()) EXPECT_NE(m.id(), ids[5]);
+    for (int i = 1; i < 11; ++i)
+      EXPECT_LE(before_restart.matches(i - 1).distance(), before_restart.matches(i).distance());
+    EXPECT_EQ(before_restart.matches(0).level_distances_size(), 2);
+
+    // Query by mesh: a new pose of class 2, not stored, finds class 2.
+    v1::QueryRequest mq;
+    test::TempDir tmp("pose");
+    writeMesh(tmp.file("p.off"), bendMesh(capsule(0.7, 0.2, 26, 42), 0.1, 0.9, 0.6));
+    mq.set_mesh(readAll(tmp.file("p.off")));
+    mq.set_top_k(4);
+    v1::QueryReply mr;
+    auto c = ctx();
+    ASSERT_TRUE(stub.Query(c.get(), mq, &mr).ok());
+    EXPECT_EQ(mr.matches(0).label(), "class2");
+    EXPECT_EQ(stats(stub).shapes(), 12);  // a query stores nothing
+
+    // Get and List.
+    v1::GetRequest g;
+    g.set_id(ids[0]);
+    g.set_include_mesh(true);
+    v1::ShapeInfo info;
+    auto gc = ctx();
+    ASSERT_TRUE(stub.Get(gc.get(), g, &info).ok());
+    EXPECT_EQ(info.name(), "T0.off");
+    EXPECT_EQ(info.mesh(), readAll(dir.file("T0.off")));
+    EXPECT_EQ(info.metadata().at("origin"), "test");
+    EXPECT_TRUE(info.has_histogram());
+    v1::ListRequest lr;
+    lr.set_page_size(5);
+    v1::ListReply page;
+    auto lc = ctx();
+    ASSERT_TRUE(stub.List(lc.get(), lr, &page).ok());
+    EXPECT_EQ(page.shapes_size(), 5);
+    EXPECT_EQ(page.total(), 12);
+    EXPECT_EQ(page.next_after_id(), page.shapes(4).id());
+
+    // Delete one; it leaves queries and the collection.
+    v1::DeleteRequest dr;
+    dr.set_id(ids[11]);
+    v1::DeleteReply dreply;
+    auto dc = ctx();
+    ASSERT_TRUE(stub.Delete(dc.get(), dr, &dreply).ok());
+    v1::QueryReply after_delete;
+    ASSERT_TRUE(queryId(stub, ids[5], 20, &after_delete).ok());
+    EXPECT_EQ(after_delete.matches_size(), 10);
+    for (const auto& m : after_delete.matches()) EXPECT_NE(m.id(), ids[11]);
+    ASSERT_TRUE(queryId(stub, ids[5], 10, &before_restart).ok());
+    EXPECT_EQ(server.stop(), 0);  // SIGTERM: a clean exit
+  }
+  {
+    ServerProcess server(db);
+    const v1::StatsReply s = stats(server.stub());
+    EXPECT_EQ(s.shapes(), 11);
+    EXPECT_EQ(s.labelled(), 11);
+    ASSERT_TRUE(s.has_active());
+    v1::QueryReply after;
+    ASSERT_TRUE(queryId(server.stub(), ids[5], 10, &after).ok());
+    ASSERT_EQ(after.matches_size(), before_restart.matches_size());
+    for (int i = 0; i < after.matches_size(); ++i) {
+      EXPECT_EQ(after.matches(i).id(), before_restart.matches(i).id());
+      EXPECT_DOUBLE_EQ(after.matches(i).distance(), before_restart.matches(i).distance());
+    }
+  }
+}
+
+TEST(Service, BadInputGetsTheRightCodeAndChangesNothing) {
+  test::TempDir dir("bad");
+  const std::string db = dir.file("bad.db");
+  test::writeText(dir.file("token"), "s3cret\n");
+  ServerProcess server(db, {"--token-file", dir.file("token"), "--max-mesh-mb", "1",
+                            "--max-vertices", "2000"});
+  auto& stub = server.stub();
+  const std::string token = "s3cret";
+  v1::IngestReply r;
+  // Before anything is stored or trained.
+  v1::QueryReply qr;
+  EXPECT_EQ(queryId(stub, 1, 5, &qr).error_code(), grpc::NOT_FOUND);
+  v1::QueryRequest mq;
+  mq.set_mesh(torusOff(16, 8));
+  mq.set_top_k(3);
+  auto c0 = ctx();
+  EXPECT_EQ(stub.Query(c0.get(), mq, &qr).error_code(), grpc::FAILED_PRECONDITION);
+  v1::TrainReply tr;
+  EXPECT_EQ(train(stub, 8, &tr, token).error_code(), grpc::FAILED_PRECONDITION);
+
+  // Tokens.
+  EXPECT_EQ(ingest(stub, "a.off", torusOff(16, 8), "", &r).error_code(), grpc::UNAUTHENTICATED);
+  EXPECT_EQ(ingest(stub, "a.off", torusOff(16, 8), "", &r, "wrong").error_code(),
+            grpc::UNAUTHENTICATED);
+  ASSERT_TRUE(ingest(stub, "a.off", torusOff(16, 8), "ring", &r, token).ok());
+  const int64_t good = r.id();
+  ASSERT_TRUE(ingest(stub, "b.off", torusOff(18, 9), "ring", &r, token).ok());
+  ASSERT_TRUE(ingest(stub, "c.off", torusOff(20, 10, 0.2), "thin", &r, token).ok());
+  EXPECT_EQ(train(stub, 8, &tr).error_code(), grpc::UNAUTHENTICATED);
+  v1::DeleteRequest del;
+  del.set_id(good);
+  v1::DeleteReply dr;
+  auto c1 = ctx();
+  EXPECT_EQ(stub.Delete(c1.get(), del, &dr).error_code(), grpc::UNAUTHENTICATED);
+  // Queries need a vocabulary even when shapes exist.
+  EXPECT_EQ(queryId(stub, good, 5, &qr).error_code(), grpc::FAILED_PRECONDITION);
+  ASSERT_TRUE(train(stub, 8, &tr, token).ok());
+
+  const v1::StatsReply before = stats(stub);
+  // Broken meshes: each a clear INVALID_ARGUMENT naming the problem.
+  const std::vector<std::pair<std::string, std::string>> broken = {
+      {"empty.off", ""},
+      {"nofaces.off", "OFF\n3 0 0\n0 0 0\n1 0 0\n0 1 0\n"},
+      {"nan.off", "OFF\n3 1 0\n0 0 0\nnan 0 0\n0 1 0\n3 0 1 2\n"},
+      {"range.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n"},
+      {"truncated.off", "OFF\n4 2 0\n0 0 0\n1 0 0\n"},
+      {"zeroarea.off", "OFF\n3 1 0\n0 0 0\n0 0 0\n0 0 0\n3 0 1 2\n"},
+      {"garbage.bin", std::string("\x01\x02\x03 not a mesh", 17)},
+  };
+  for (const auto& [name, bytes] : broken) {
+    const grpc::Status s = ingest(stub, name, bytes, "", &r, token);
+    EXPECT_EQ(s.error_code(), grpc::INVALID_ARGUMENT) << name << ": " << s.error_message();
+    EXPECT_FALSE(s.error_message().empty());
+  }
+  mq.set_mesh("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 9\n");
+  auto c2 = ctx();
+  EXPECT_EQ(stub.Query(c2.get(), mq, &qr).error_code(), grpc::INVALID_ARGUMENT);
+  // Unknown ids.
+  EXPECT_EQ(queryId(stub, 424242, 5, &qr).error_code(), grpc::NOT_FOUND);
+  v1::GetRequest g;
+  g.set_id(424242);
+  v1::ShapeInfo info;
+  auto c3 = ctx();
+  EXPECT_EQ(stub.Get(c3.get(), g, &info).error_code(), grpc::NOT_FOUND);
+  del.set_id(424242);
+  auto c4 = ctx(token);
+  EXPECT_EQ(stub.Delete(c4.get(), del, &dr).error_code(), grpc::NOT_FOUND);
+  // Too large: bytes over --max-mesh-mb, vertices over --max-vertices, top_k over the limit.
+  std::string huge = torusOff(16, 8);
+  huge += std::string((1 << 20) + 10, ' ');
+  EXPECT_EQ(ingest(stub, "huge.off", huge, "", &r, token).error_code(), grpc::RESOURCE_EXHAUSTED);
+  EXPECT_EQ(ingest(stub, "dense.off", torusOff(80, 40), "", &r, token).error_code(),
+            grpc::RESOURCE_EXHAUSTED);
+  EXPECT_EQ(queryId(stub, good, 10001, &qr).error_code(), grpc::INVALID_ARGUMENT);
+  v1::QueryRequest empty_query;
+  auto c5 = ctx();
+  EXPECT_EQ(stub.Query(c5.get(), empty_query, &qr).error_code(), grpc::INVALID_ARGUMENT);
+  v1::TrainRequest bad_train;
+  bad_train.set_coding("fuzzy");
+  auto c6 = ctx(token);
+  EXPECT_EQ(stub.TrainVocabulary(c6.get(), bad_train, &tr).error_code(), grpc::INVALID_ARGUMENT);
+  // A message over gRPC's own limit is refused by the transport, not by a crash.
+  v1::QueryRequest big;
+  big.set_mesh(std::string(70 << 20, 'x'));
+  auto c7 = ctx();
+  EXPECT_EQ(stub.Query(c7.get(), big, &qr).error_code(), grpc::RESOURCE_EXHAUSTED);
+
+  // Nothing changed and the server still serves.
+  const v1::StatsReply after = stats(stub);
+  EXPECT_EQ(after.shapes(), before.shapes());
+  EXPECT_EQ(after.vocabularies(), before.vocabularies());
+  EXPECT_EQ(after.active().id(), before.active().id());
+  ASSERT_TRUE(queryId(stub, good, 2, &qr).ok());
+  EXPECT_EQ(qr.matches_size(), 2);
+  EXPECT_EQ(server.stop(), 0);
+  Store store(db);
+  EXPECT_EQ(store.integrityCheck(), "ok");
+  EXPECT_EQ(store.countShapes(), 3);
+}
+
+TEST(Service, KillDuringBulkIngestKeepsEveryAcknowledgedShape) {
+  test::TempDir dir("kill");
+  const std::string db = dir.file("kill.db");
+  std::vector<std::string> meshes;
+  for (int i = 0; i < 400; ++i) meshes.push_back(torusOff(10 + i % 20, 6 + i / 20));
+  std::set<int64_t> acknowledged;
+  {
+    ServerProcess server(db);
+    std::mutex mutex;
+    std::atomic<bool> stop{false};
+    std::vector<std::thread> clients;
+    for (int t = 0; t < 2; ++t)
+      clients.emplace_back([&, t] {
+        for (int i = t; i < 400 && !stop; i += 2) {
+          v1::IngestReply r;
+          if (ingest(server.stub(), "t" + std::to_string(i) + ".off", meshes[i], "", &r).ok()) {
+            std::lock_guard<std::mutex> lock(mutex);
+            acknowledged.insert(r.id());
+          }
+        }
+      });
+    for (int wait = 0; wait < 3000; ++wait) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      std::lock_guard<std::mutex> lock(mutex);
+      if (acknowledged.size() >= 40) break;
+    }
+    server.kill9();
+    stop = true;
+    for (auto& c : clients) c.join();
+  }
+  ASSERT_GE(acknowledged.size(), 40u);
+  ASSERT_LT(acknowledged.size(), 400u) << "the kill came too late to test anything";
+  {
+    Store store(db);
+    EXPECT_EQ(store.integrityCheck(), "ok");
+  }
+  ServerProcess server(db);
+  const v1::StatsReply s = stats(server.stub());
+  EXPECT_GE(s.shapes(), static_cast<int64_t>(acknowledged.size()));
+  for (int64_t id : acknowledged) {
+    v1::GetRequest g;
+    g.set_id(id);
+    v1::ShapeInfo info;
+    auto c = ctx();
+    EXPECT_TRUE(server.stub().Get(c.get(), g, &info).ok()) << "acknowledged id " << id << " lost";
+    EXPECT_GT(info.eigenpairs(), 0);
+  }
+}
+
+TEST(Service, EightConcurrentClientsOfAHundredQueries) {
+  test::TempDir dir("concurrent");
+  ServerProcess server(dir.file("c.db"));
+  std::vector<int64_t> ids;
+  for (int i = 0; i < 30; ++i) {
+    v1::IngestReply r;
+    ASSERT_TRUE(ingest(server.stub(), "t" + std::to_string(i), torusOff(12 + i, 8 + i % 5, 0.2 + 0.01 * i),
+                       i % 2 ? "odd" : "even", &r).ok());
+    ids.push_back(r.id());
+  }
+  v1::TrainReply tr;
+  ASSERT_TRUE(train(server.stub(), 8, &tr).ok());
+  std::atomic<int> errors{0}, done{0};
+  std::vector<std::thread> clients;
+  const std::string mesh = torusOff(15, 9);
+  for (int t = 0; t < 8; ++t)
+    clients.emplace_back([&, t] {
+      auto stub = ShapeRetrieval::NewStub(
+          grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials()));
+      for (int q = 0; q < 100; ++q) {
+        v1::QueryReply r;
+        grpc::Status s;
+        if (q % 10 == 9) {  // every tenth query by mesh
+          v1::QueryRequest req;
+          req.set_mesh(mesh);
+          req.set_top_k(5);
+          auto c = ctx();
+          s = stub->Query(c.get(), req, &r);
+        } else {
+          s = queryId(*stub, ids[(t * 7 + q) % ids.size()], 5, &r);
+        }
+        if (!s.ok() || r.matches_size() != 5) ++errors;
+        ++done;
+      }
+    });
+  for (auto& c : clients) c.join();
+  EXPECT_EQ(done, 800);
+  EXPECT_EQ(errors, 0);
+}
+
+TEST(Service, EvaluateThroughTheServerEqualsEvaluateLocal) {
+  test::TempDir dir("evaluate");
+  std::string labels, cla;
+  test::writeArticulatedSet(dir, &labels, &cla);
+  test::writeText(dir.file("labels.tsv"), labels);
+  ServerProcess server(dir.file("e.db"));
+  // Ingest in parallel through the client first (ids in no particular order), then let
+  // evaluate --server find them already stored.
+  std::string out;
+  ASSERT_EQ(runClient("--server " + server.address() + " ingest " + dir.path().string() +
+                          " --jobs 3 --json",
+                      &out),
+            0)
+      << out;
+  const auto ingested = nlohmann::json::parse(out);
+  EXPECT_EQ(ingested["stored"], 12);
+  ASSERT_EQ(runClient("--server " + server.address() + " evaluate " + dir.path().string() +
+                          " --vocab 16 --json",
+                      &out),
+            0)
+      << out;
+  const auto remote = nlohmann::json::parse(out);
+  ASSERT_EQ(runClient("evaluate " + dir.path().string() + " --local --no-cache --vocab 16 --json", &out), 0)
+      << out;
+  const auto local = nlohmann::json::parse(out);
+  for (const char* k : {"NN", "FT", "ST", "E", "DCG"})
+    EXPECT_NEAR(remote[k].get<double>(), local[k].get<double>(), 1e-12) << k;
+  EXPECT_EQ(remote["per_class"], local["per_class"]);
+  EXPECT_DOUBLE_EQ(remote["NN"].get<double>(), 1.0);
+
+  // The CLI's other commands, with their JSON.
+  ASSERT_EQ(runClient("--server " + server.address() + " stats --json", &out), 0) << out;
+  EXPECT_EQ(nlohmann::json::parse(out)["shapes"], 12);
+  ASSERT_EQ(runClient("--server " + server.address() + " query --id 1 -k 3 --json", &out), 0) << out;
+  EXPECT_EQ(nlohmann::json::parse(out)["matches"].size(), 3u);
+  EXPECT_EQ(runClient("--server " + server.address() + " get 999", &out), 1);
+  EXPECT_NE(out.find("NOT_FOUND"), std::string::npos) << out;
+  // A bad file among good ones: stored what it could, named the failure, exit 1.
+  test::writeText(dir.file("broken.off"), "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 9\n");
+  EXPECT_EQ(runClient("--server " + server.address() + " ingest " + dir.file("broken.off") + " " +
+                          dir.file("T0.off"),
+                      &out),
+            1);
+  EXPECT_NE(out.find("broken.off"), std::string::npos) << out;
+  EXPECT_NE(out.find("INVALID_ARGUMENT"), std::string::npos) << out;
+}
+
+}  // namespace
+}  // namespace shape

@@ -1,0 +1,324 @@
+// The SQLite store and the candidate index: round trips, migrations, transactions, corrupt
+// files, and the approximate index's recall against brute force.
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <fstream>
+#include <random>
+#include <set>
+
+#include "index/index.h"
+#include "store/store.h"
+#include "test_util.h"
+#include "util/error.h"
+
+namespace shape {
+namespace {
+
+ShapeFeatures someFeatures(int n, int d, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  ShapeFeatures f;
+  f.eigenvalues = Eigen::VectorXd::LinSpaced(8, 0, 7);
+  f.phi2 = Eigen::VectorXd::NullaryExpr(n, [&] { return u(rng); });
+  f.mass = Eigen::VectorXd::Constant(n, 1.0 / n);
+  f.descriptor = Eigen::MatrixXd::NullaryExpr(n, d, [&] { return u(rng); });
+  f.max_residual = 1e-12;
+  return f;
+}
+
+ShapeRecord someShape(const std::string& name, const std::string& label) {
+  ShapeRecord r;
+  r.name = name;
+  r.label = label;
+  r.format = "off";
+  r.metadata = {{"source", "test"}, {"odd=key", "line\nbreak"}};
+  r.vertices = 10;
+  r.faces = 16;
+  r.repairs.duplicate_vertices = 2;
+  r.repairs.components = 1;
+  return r;
+}
+
+VocabularyRecord someVocabulary(int words, int d) {
+  VocabularyRecord v;
+  v.vocabulary.words = Eigen::MatrixXd::Random(words, d);
+  v.vocabulary.s = 0.25;
+  v.vocabulary.samples = 123;
+  v.vocabulary.options.size = words;
+  v.vocabulary.options.seed = 7;
+  v.vocabulary.descriptor = "test";
+  v.coding = Coding::kUncertainty;
+  v.pyramid.levels = 2;
+  v.pyramid.combine = Combine::kSpm;
+  v.pyramid.distance = HistogramDistance::kL1;
+  v.options = "every option";
+  return v;
+}
+
+TEST(Store, ShapesRoundTripWithFeaturesPagingAndCascadingDelete) {
+  test::TempDir dir("store");
+  Store store(dir.file("s.db"));
+  EXPECT_EQ(store.schemaVersion(), Store::kSchemaVersion);
+  bool dup = true;
+  const ShapeFeatures f = someFeatures(10, 3, 1);
+  const int64_t a = store.insertShape(someShape("a.off", "cat"), "mesh a", f, 0, nullptr, &dup);
+  EXPECT_FALSE(dup);
+  const int64_t b = store.insertShape(someShape("b.off", "dog"), "mesh b", someFeatures(10, 3, 2),
+                                      0, nullptr, &dup);
+  const int64_t again = store.insertShape(someShape("c.off", ""), "mesh a", f, 0, nullptr, &dup);
+  EXPECT_TRUE(dup);
+  EXPECT_EQ(again, a);
+  EXPECT_EQ(store.countShapes(), 2);
+  EXPECT_EQ(*store.findDuplicate("mesh b"), b);
+  EXPECT_FALSE(store.findDuplicate("mesh c").has_value());
+
+  const ShapeRecord r = store.getShape(a, true);
+  EXPECT_EQ(r.name, "a.off");
+  EXPECT_EQ(r.label, "cat");
+  EXPECT_EQ(r.mesh, "mesh a");
+  EXPECT_EQ(r.metadata.at("odd=key"), "line\nbreak");
+  EXPECT_EQ(r.repairs.duplicate_vertices, 2);
+  EXPECT_EQ(r.content_hash, contentHash("mesh a"));
+  EXPECT_EQ(r.eigenpairs, 8);
+
+  const auto features = store.loadFeatures();
+  ASSERT_EQ(features.size(), 2u);
+  EXPECT_EQ(features[0].first, a);
+  EXPECT_EQ(features[0].second.descriptor, f.descriptor);
+  EXPECT_EQ(features[0].second.phi2, f.phi2);
+
+  int64_t total = 0;
+  auto page = store.listShapes(0, 1, "", &total);
+  ASSERT_EQ(page.size(), 1u);
+  EXPECT_EQ(total, 2);
+  EXPECT_EQ(store.listShapes(page[0].id, 10, "", nullptr)[0].id, b);
+  EXPECT_EQ(store.listShapes(0, 10, "dog", &total).size(), 1u);
+  EXPECT_EQ(total, 1);
+
+  const int64_t gen = store.generation();
+  store.deleteShape(a);
+  EXPECT_GT(store.generation(), gen);
+  EXPECT_EQ(store.loadFeatures().size(), 1u);
+  try {
+    store.getShape(a, false);
+    FAIL() << "a deleted shape was found";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kNotFound);
+  }
+  EXPECT_THROW(store.deleteShape(a), Error);
+  EXPECT_EQ(store.integrityCheck(), "ok");
+}
+
+TEST(Store, VocabulariesAreVersionedAndAFailedWriteLeavesNothing) {
+  test::TempDir dir("vocab");
+  Store store(dir.file("s.db"));
+  const int64_t a = store.insertShape(someShape("a.off", "x"), "A", someFeatures(5, 2, 1), 0,
+                                      nullptr, nullptr);
+  const VocabularyRecord v = someVocabulary(4, 2);
+  const int64_t v1 = store.insertVocabulary(v, {{a, Eigen::VectorXd::Constant(28, 0.5)}}, true);
+  const int64_t v2 = store.insertVocabulary(v, {}, true);
+  EXPECT_EQ(store.activeVocabulary()->id, v2);
+  EXPECT_EQ(store.shapesWithoutHistogram(v2), std::vector<int64_t>{a});
+  store.activateVocabulary(v1, {});
+  const VocabularyRecord back = *store.activeVocabulary();
+  EXPECT_EQ(back.id, v1);
+  EXPECT_EQ(back.vocabulary.words, v.vocabulary.words);
+  EXPECT_EQ(back.vocabulary.s, 0.25);
+  EXPECT_EQ(back.vocabulary.options.seed, 7u);
+  EXPECT_EQ(back.coding, Coding::kUncertainty);
+  EXPECT_EQ(back.pyramid.levels, 2);
+  EXPECT_EQ(back.pyramid.combine, Combine::kSpm);
+  EXPECT_EQ(back.pyramid.distance, HistogramDistance::kL1);
+  EXPECT_EQ(back.histograms, 1);
+  EXPECT_EQ(store.histograms(v1)[0].second, Eigen::VectorXd::Constant(28, 0.5));
+
+  // A histogram for a shape that does not exist breaks a foreign key: the whole
+  // vocabulary insert rolls back.
+  const int before = store.countVocabularies();
+  EXPECT_THROW(store.insertVocabulary(v, {{a, Eigen::VectorXd::Ones(3)}, {9999, Eigen::VectorXd::Ones(3)}}, true),
+               Error);
+  EXPECT_EQ(store.countVocabularies(), before);
+  EXPECT_EQ(store.activeVocabulary()->id, v1);
+  EXPECT_THROW(store.activateVocabulary(12345, {}), Error);
+}
+
+TEST(Store, MigratesOldSchemasAndRefusesNewerOnesAndGarbage) {
+  test::TempDir dir("migrate");
+  {
+    // A version-1 database as the first release wrote it.
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(dir.file("old.db").c_str(), &db), SQLITE_OK);
+    const char* v1 =
+        "CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);"
+        "CREATE TABLE shapes (id INTEGER PRIMARY KEY AUTOINCREMENT, name TEXT NOT NULL, label "
+        "TEXT NOT NULL DEFAULT '', metadata TEXT NOT NULL DEFAULT '', format TEXT NOT NULL, "
+        "content_hash TEXT NOT NULL, mesh BLOB NOT NULL, vertices INTEGER NOT NULL, faces "
+        "INTEGER NOT NULL, repairs TEXT NOT NULL DEFAULT '', created_at TEXT NOT NULL);"
+        "CREATE INDEX shapes_content_hash ON shapes(content_hash);"
+        "CREATE TABLE spectra (shape_id INTEGER PRIMARY KEY REFERENCES shapes(id) ON DELETE "
+        "CASCADE, k INTEGER NOT NULL, n INTEGER NOT NULL, eigenvalues BLOB NOT NULL, phi2 BLOB "
+        "NOT NULL, mass BLOB NOT NULL, vectors BLOB, max_residual REAL NOT NULL);"
+        "CREATE TABLE descriptors (shape_id INTEGER PRIMARY KEY REFERENCES shapes(id) ON DELETE "
+        "CASCADE, rows INTEGER NOT NULL, cols INTEGER NOT NULL, data BLOB NOT NULL);"
+        "CREATE TABLE vocabularies (id INTEGER PRIMARY KEY AUTOINCREMENT, created_at TEXT NOT "
+        "NULL, size INTEGER NOT NULL, dim INTEGER NOT NULL, s REAL NOT NULL, samples INTEGER NOT "
+        "NULL, inertia REAL NOT NULL, restarts INTEGER NOT NULL, max_iterations INTEGER NOT "
+        "NULL, max_samples INTEGER NOT NULL, seed INTEGER NOT NULL, normalize_rows INTEGER NOT "
+        "NULL, descriptor TEXT NOT NULL, words BLOB NOT NULL, active INTEGER NOT NULL DEFAULT 0);"
+        "CREATE TABLE histograms (shape_id INTEGER NOT NULL REFERENCES shapes(id) ON DELETE "
+        "CASCADE, vocabulary_id INTEGER NOT NULL REFERENCES vocabularies(id) ON DELETE CASCADE, "
+        "data BLOB NOT NULL, PRIMARY KEY (shape_id, vocabulary_id));"
+        "INSERT INTO shapes(name, format, content_hash, mesh, vertices, faces, created_at) "
+        "VALUES('old.off', 'off', 'h', x'00', 3, 1, 'then');"
+        "PRAGMA user_version=1;";
+    ASSERT_EQ(sqlite3_exec(db, v1, nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_close(db);
+  }
+  {
+    Store store(dir.file("old.db"));
+    EXPECT_EQ(store.schemaVersion(), Store::kSchemaVersion);
+    EXPECT_EQ(store.countShapes(), 1);
+    EXPECT_EQ(store.getShape(1, false).name, "old.off");
+    const int64_t v = store.insertVocabulary(someVocabulary(3, 2), {}, true);
+    EXPECT_EQ(store.getVocabulary(v).coding, Coding::kUncertainty);  // a version-2 column
+  }
+  {
+    Store again(dir.file("old.db"));  // reopening migrates nothing and loses nothing
+    EXPECT_EQ(again.countShapes(), 1);
+    EXPECT_EQ(again.countVocabularies(), 1);
+  }
+  {
+    sqlite3* db = nullptr;
+    sqlite3_open(dir.file("new.db").c_str(), &db);
+    sqlite3_exec(db, "PRAGMA user_version=99", nullptr, nullptr, nullptr);
+    sqlite3_close(db);
+    try {
+      Store s(dir.file("new.db"));
+      FAIL() << "a newer schema was accepted";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.code(), ErrorCode::kIo);
+      EXPECT_NE(std::string(e.what()).find("newer"), std::string::npos) << e.what();
+    }
+  }
+  test::writeText(dir.file("garbage.db"), std::string(8192, 'x'));
+  EXPECT_THROW(Store(dir.file("garbage.db")), Error);
+  EXPECT_THROW(Store(dir.file("no/such/folder/x.db")), Error);
+}
+
+// Clustered pyramids like real ones: class centres plus noise, L1-normalized per partition.
+std::vector<std::pair<int64_t, Eigen::VectorXd>> clusteredPyramids(int n, int words, int levels,
+                                                                   unsigned seed) {
+  std::mt19937 rng(seed);
+  std::gamma_distribution<double> g(0.5, 1.0);
+  std::normal_distribution<double> noise(0, 0.15);
+  const int len = pyramidLength(words, levels);
+  std::vector<Eigen::VectorXd> centres(40);
+  for (auto& c : centres) c = Eigen::VectorXd::NullaryExpr(len, [&] { return g(rng); });
+  std::vector<std::pair<int64_t, Eigen::VectorXd>> out;
+  for (int i = 0; i < n; ++i) {
+    Eigen::VectorXd v = centres[i % centres.size()];
+    for (int j = 0; j < len; ++j) v[j] = std::max(0.0, v[j] * (1 + noise(rng)));
+    for (int p = 0; p * words < len; ++p) {
+      auto seg = v.segment(p * words, words);
+      seg /= std::max(seg.sum(), 1e-12);
+    }
+    if (levels > 0) v /= v.norm();
+    out.emplace_back(i + 1, v);
+  }
+  return out;
+}
+
+TEST(Index, OneLevelIndexDistanceIsTheFlipAwarePyramidDistance) {
+  PyramidOptions p;
+  p.levels = 1;
+  p.combine = Combine::kSum;
+  p.distance = HistogramDistance::kChi2;
+  const auto v = clusteredPyramids(2, 8, 1, 3);
+  const Eigen::VectorXf a = indexVector(v[0].second, 8, p, false);
+  double best = 1e300;
+  for (bool flip : {false, true}) {
+    const Eigen::VectorXf b = indexVector(v[1].second, 8, p, flip);
+    best = std::min(best, vectorDistance(a.cast<double>(), b.cast<double>(), HistogramDistance::kChi2));
+  }
+  EXPECT_NEAR(best, pyramidDistance(v[0].second, v[1].second, 8, p), 1e-5);
+}
+
+TEST(Index, ApproximateRecallAt10AgainstBruteForce) {
+  PyramidOptions p;
+  p.levels = 1;
+  p.combine = Combine::kSum;
+  p.distance = HistogramDistance::kChi2;
+  const int words = 64;
+  const auto data = clusteredPyramids(8000, words, 1, 5);
+  IndexOptions exact_opts;
+  exact_opts.kind = IndexKind::kExact;
+  const auto exact = buildIndex(data, words, p, exact_opts);
+  for (IndexKind kind : {IndexKind::kKdTree, IndexKind::kKMeans}) {
+    IndexOptions o;
+    o.kind = kind;
+    const auto approx = buildIndex(data, words, p, o);
+    EXPECT_EQ(approx->name(), indexKindName(kind));
+    EXPECT_EQ(approx->size(), 8000);
+    int hits = 0, total = 0;
+    for (int q = 0; q < 100; ++q) {
+      const Eigen::VectorXd& query = data[q * 79].second;
+      const auto truth = exact->search(query, 10);
+      // The collection re-ranks 200 candidates exactly; recall is that of the candidates.
+      const auto cand = approx->search(query, 200);
+      std::set<int64_t> ids;
+      for (const auto& c : cand) ids.insert(c.id);
+      for (const auto& t : truth) hits += ids.count(t.id);
+      total += static_cast<int>(truth.size());
+    }
+    const double recall = static_cast<double>(hits) / total;
+    std::cout << indexKindName(kind) << " recall@10 = " << recall << "\n";
+    EXPECT_GE(recall, 0.99) << indexKindName(kind);
+  }
+}
+
+TEST(Index, SavesLoadsAndRejectsStaleOrCorruptFiles) {
+  PyramidOptions p;
+  p.levels = 1;
+  p.distance = HistogramDistance::kChi2;
+  const auto data = clusteredPyramids(3000, 16, 1, 9);
+  IndexOptions o;
+  o.kind = IndexKind::kKdTree;
+  test::TempDir dir("index");
+  const std::string path = dir.file("x.index");
+  auto built = buildIndex(data, 16, p, o);
+  built->save(path, "gen=1");
+  std::string reason;
+  auto loaded = loadIndex(path, "gen=1", data, 16, p, o, &reason);
+  ASSERT_TRUE(loaded) << reason;
+  for (int q = 0; q < 20; ++q) {
+    const auto a = built->search(data[q * 100].second, 10), b = loaded->search(data[q * 100].second, 10);
+    ASSERT_EQ(a.size(), b.size());
+    for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].id, b[i].id);
+  }
+  EXPECT_FALSE(loadIndex(path, "gen=2", data, 16, p, o, &reason));
+  EXPECT_NE(reason.find("stale"), std::string::npos) << reason;
+  auto fewer = data;
+  fewer.pop_back();
+  EXPECT_FALSE(loadIndex(path, "gen=1", fewer, 16, p, o, &reason));
+  EXPECT_FALSE(loadIndex(dir.file("missing.index"), "gen=1", data, 16, p, o, &reason));
+  {
+    std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(-100, std::ios::end);
+    f.write("garbage!", 8);
+  }
+  EXPECT_FALSE(loadIndex(path, "gen=1", data, 16, p, o, &reason));
+  EXPECT_NE(reason.find("corrupt"), std::string::npos) << reason;
+
+  // Inserts and deletes take effect without a rebuild.
+  Eigen::VectorXd fresh = data[0].second;
+  loaded->add(99999, fresh);
+  loaded->remove(data[0].first);
+  const auto r = loaded->search(fresh, 3);
+  ASSERT_FALSE(r.empty());
+  EXPECT_EQ(r[0].id, 99999);
+  for (const auto& c : r) EXPECT_NE(c.id, data[0].first);
+}
+
+}  // namespace
+}  // namespace shape
