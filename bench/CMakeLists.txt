@@ -1,3 +1,7 @@
 add_executable(shape-bench-spectral spectral_bench.cpp)
 target_link_libraries(shape-bench-spectral PRIVATE shape_descriptors)
 shape_warnings(shape-bench-spectral)
+
+add_executable(shape-bench-service service_bench.cpp)
+target_link_libraries(shape-bench-service PRIVATE shape_service)
+shape_warnings(shape-bench-service)

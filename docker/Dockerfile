@@ -1,9 +1,16 @@
-# The service image: Debian 12, the same install script as the README and CI.
+# The service image: Debian 12, built with the same install script as the README and CI.
+# Runs shape-server; shape-client is in the image too (docker compose exec ... shape-client).
 FROM debian:12
 COPY . /src
 WORKDIR /src
 RUN bash scripts/install-deps.sh \
  && cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DSHAPE_BUILD_TESTS=OFF -DSHAPE_BUILD_BENCHMARKS=OFF \
  && cmake --build build -j2 \
- && install -m 755 build/client/shape-client /usr/local/bin/
-ENTRYPOINT ["shape-client"]
+ && install -m 755 build/server/shape-server build/client/shape-client /usr/local/bin/ \
+ && mkdir -p /data
+VOLUME /data
+EXPOSE 50051
+# SIGTERM (docker stop) lets in-flight calls finish for --grace seconds, then saves the index.
+STOPSIGNAL SIGTERM
+ENTRYPOINT ["shape-server"]
+CMD ["--db", "/data/shapes.db", "--listen", "0.0.0.0:50051"]

@@ -534,5 +534,34 @@ TEST(Service, EvaluateThroughTheServerEqualsEvaluateLocal) {
   EXPECT_NE(out.find("INVALID_ARGUMENT"), std::string::npos) << out;
 }
 
+TEST(Service, TlsAndTokenThroughTheClient) {
+  if (std::system("command -v openssl > /dev/null 2>&1") != 0)
+    GTEST_SKIP() << "openssl is not installed (scripts/install-deps.sh installs it)";
+  test::TempDir dir("tls");
+  const std::string cert = dir.file("cert.pem"), key = dir.file("key.pem");
+  const std::string gen = "openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=localhost "
+                          "-addext subjectAltName=IP:127.0.0.1,DNS:localhost -keyout " + key +
+                          " -out " + cert + " > /dev/null 2>&1";
+  ASSERT_EQ(std::system(gen.c_str()), 0);
+  test::writeText(dir.file("token"), "tok\n");
+  writeMesh(dir.file("a.off"), torus(1.0, 0.3, 14, 8));
+  ServerProcess server(dir.file("tls.db"),
+                       {"--tls-cert", cert, "--tls-key", key, "--token-file", dir.file("token")});
+  const std::string base = "--server " + server.address() + " --timeout 10 ";
+  std::string out;
+  ASSERT_EQ(runClient(base + "--tls-ca " + cert + " stats --json", &out), 0) << out;
+  EXPECT_EQ(nlohmann::json::parse(out)["shapes"], 0);
+  // Plaintext against a TLS server fails cleanly with a code.
+  EXPECT_EQ(runClient(base + "stats", &out), 1);
+  EXPECT_NE(out.find("UNAVAILABLE"), std::string::npos) << out;
+  // Writes need the token.
+  EXPECT_EQ(runClient(base + "--tls-ca " + cert + " ingest " + dir.file("a.off"), &out), 1);
+  EXPECT_NE(out.find("UNAUTHENTICATED"), std::string::npos) << out;
+  ASSERT_EQ(runClient(base + "--tls-ca " + cert + " --token tok ingest " + dir.file("a.off"), &out), 0)
+      << out;
+  ASSERT_EQ(runClient(base + "--tls-ca " + cert + " stats --json", &out), 0) << out;
+  EXPECT_EQ(nlohmann::json::parse(out)["shapes"], 1);
+}
+
 }  // namespace
 }  // namespace shape

@@ -29,7 +29,7 @@ std::string tempPath(const std::string& near) {
 }
 
 flann::IndexParams paramsFor(IndexKind kind, const IndexOptions& o) {
-  if (kind == IndexKind::kKMeans) return flann::KMeansIndexParams(o.branching, 11);
+  if (kind == IndexKind::kKMeans) return flann::KMeansIndexParams(o.branching, o.iterations);
   return flann::KDTreeIndexParams(o.trees);
 }
 

@@ -30,7 +30,7 @@ const char* indexKindName(IndexKind kind) {
 
 IndexKind chooseIndexKind(int64_t n, const IndexOptions& options) {
   if (options.kind != IndexKind::kAuto) return options.kind;
-  return n < options.exact_below ? IndexKind::kExact : IndexKind::kKdTree;
+  return n < options.exact_below ? IndexKind::kExact : IndexKind::kKMeans;
 }
 
 Eigen::VectorXf indexVector(const Eigen::VectorXd& pyramid, int words, const PyramidOptions& p,

@@ -23,7 +23,7 @@
 namespace shape {
 
 enum class IndexKind {
-  kAuto,    // exact below IndexOptions::exact_below shapes, else kd-tree forest
+  kAuto,    // exact below IndexOptions::exact_below shapes, else the k-means tree
   kExact,   // brute force
   kKdTree,  // FLANN randomized kd-tree forest
   kKMeans,  // FLANN hierarchical k-means tree
@@ -34,6 +34,7 @@ struct IndexOptions {
   int exact_below = 5000;  // kAuto: brute force for collections smaller than this
   int trees = 4;           // kd-tree forest size
   int branching = 32;      // k-means tree branching factor
+  int iterations = 5;      // k-means iterations per tree node (build time vs. quality)
   int checks = 1024;       // leaves FLANN visits per search (more = higher recall, slower)
   unsigned seed = 1;       // FLANN's random choices
 };

@@ -1,0 +1,260 @@
+// shape-bench-service: the service's speed through gRPC on loopback (server in-process).
+//   1. bulk ingest of a data set folder (shapes per second, --jobs parallel streams);
+//   2. query latency p50/p99 by id and by mesh with that collection;
+//   3. the same with --synthetic pyramids added (default 100,000 in all), derived from the
+//      real ones by mixing two and adding noise, inserted straight into SQLite; plus the
+//      served top-10's recall against exact ranking.
+// Usage: shape-bench-service DATASET [--jobs 2] [--total 100000] [--queries 1000]
+//        [--mesh-queries 200] [--index auto|kdtree|kmeans] [--checks N] [--candidates N]
+#include <grpcpp/grpcpp.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <random>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "collection/collection.h"
+#include "retrieval/dataset.h"
+#include "service.h"
+#include "util/timer.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using shape::v1::ShapeRetrieval;
+
+std::string readFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+struct Served {
+  std::unique_ptr<shape::Collection> collection;
+  std::unique_ptr<shape::ShapeService> service;
+  std::unique_ptr<grpc::Server> server;
+  std::unique_ptr<ShapeRetrieval::Stub> stub;
+  std::string address;
+
+  Served(const std::string& db, const shape::CollectionOptions& o) {
+    collection = std::make_unique<shape::Collection>(db, o);
+    service = std::make_unique<shape::ShapeService>(*collection, shape::ServiceOptions{});
+    grpc::ServerBuilder b;
+    int port = 0;
+    b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+    b.RegisterService(service.get());
+    b.SetMaxReceiveMessageSize(64 << 20);
+    server = b.BuildAndStart();
+    address = "127.0.0.1:" + std::to_string(port);
+    stub = ShapeRetrieval::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+  }
+  ~Served() {
+    server->Shutdown();
+    server->Wait();
+  }
+};
+
+std::unique_ptr<grpc::ClientContext> context(double seconds = 60) {
+  auto c = std::make_unique<grpc::ClientContext>();
+  c->set_deadline(std::chrono::system_clock::now() +
+                  std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000)));
+  return c;
+}
+
+struct Latency {
+  double p50 = 0, p99 = 0, mean = 0;
+};
+
+Latency summarize(std::vector<double> ms) {
+  std::sort(ms.begin(), ms.end());
+  Latency l;
+  if (ms.empty()) return l;
+  l.p50 = ms[ms.size() / 2];
+  l.p99 = ms[std::min(ms.size() - 1, static_cast<size_t>(0.99 * ms.size()))];
+  for (double x : ms) l.mean += x / ms.size();
+  return l;
+}
+
+void queryLatencies(Served& s, const std::vector<int64_t>& ids,
+                    const std::vector<std::string>& meshes, int queries, int mesh_queries,
+                    const std::string& label) {
+  std::vector<double> by_id, by_mesh;
+  int candidates = 0;
+  for (int q = 0; q < queries; ++q) {
+    shape::v1::QueryRequest req;
+    req.set_id(ids[(q * 7919) % ids.size()]);
+    req.set_top_k(10);
+    shape::v1::QueryReply r;
+    auto c = context();
+    shape::Stopwatch w;
+    const grpc::Status st = s.stub->Query(c.get(), req, &r);
+    by_id.push_back(w.lap() * 1000);
+    if (!st.ok()) std::cerr << "query failed: " << st.error_message() << "\n";
+    candidates = r.candidates();
+  }
+  for (int q = 0; q < mesh_queries; ++q) {
+    shape::v1::QueryRequest req;
+    req.set_mesh(meshes[(q * 31) % meshes.size()]);
+    req.set_format("obj");
+    req.set_top_k(10);
+    shape::v1::QueryReply r;
+    auto c = context();
+    shape::Stopwatch w;
+    const grpc::Status st = s.stub->Query(c.get(), req, &r);
+    by_mesh.push_back(w.lap() * 1000);
+    if (!st.ok()) std::cerr << "query failed: " << st.error_message() << "\n";
+  }
+  const Latency a = summarize(by_id), b = summarize(by_mesh);
+  std::printf("%-28s by id   p50 %7.2f ms  p99 %7.2f ms  mean %7.2f ms  (%d queries, %d scored exactly)\n",
+              label.c_str(), a.p50, a.p99, a.mean, queries, candidates);
+  std::printf("%-28s by mesh p50 %7.2f ms  p99 %7.2f ms  mean %7.2f ms  (%d queries)\n",
+              label.c_str(), b.p50, b.p99, b.mean, mesh_queries);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || std::string(argv[1]) == "--help") {
+    std::cerr << "usage: shape-bench-service DATASET [--jobs 2] [--total 100000] [--queries 1000]"
+                 " [--mesh-queries 200] [--index auto|kdtree|kmeans] [--checks N] [--candidates N]\n";
+    return 2;
+  }
+  const std::string dataset = argv[1];
+  int jobs = 2, total = 100000, queries = 1000, mesh_queries = 200;
+  shape::CollectionOptions options;
+  for (int i = 2; i + 1 < argc; i += 2) {
+    const std::string f = argv[i], v = argv[i + 1];
+    if (f == "--jobs") jobs = std::stoi(v);
+    else if (f == "--total") total = std::stoi(v);
+    else if (f == "--queries") queries = std::stoi(v);
+    else if (f == "--mesh-queries") mesh_queries = std::stoi(v);
+    else if (f == "--index") options.index.kind = shape::parseIndexKind(v);
+    else if (f == "--checks") options.index.checks = std::stoi(v);
+    else if (f == "--candidates") options.candidates = std::stoi(v);
+    else {
+      std::cerr << "unknown flag " << f << "\n";
+      return 2;
+    }
+  }
+  try {
+    const shape::Dataset ds = shape::readDataset(dataset);
+    const fs::path dir = fs::temp_directory_path() / ("shape-bench-" + std::to_string(getpid()));
+    fs::create_directories(dir);
+    const std::string db = (dir / "bench.db").string();
+    std::vector<std::string> meshes;
+    for (const auto& item : ds.items) meshes.push_back(readFile(item.path));
+    std::vector<int64_t> ids(ds.items.size());
+    std::printf("machine: %u hardware threads\n", std::thread::hardware_concurrency());
+    {
+      Served s(db, options);
+      // 1. Bulk ingest through gRPC, `jobs` client streams.
+      std::atomic<size_t> next{0};
+      std::atomic<int> failed{0};
+      shape::Stopwatch w;
+      std::vector<std::thread> threads;
+      for (int t = 0; t < jobs; ++t)
+        threads.emplace_back([&] {
+          for (size_t i; (i = next++) < ds.items.size();) {
+            shape::v1::IngestReply reply;
+            auto c = context();
+            auto writer = s.stub->Ingest(c.get(), &reply);
+            shape::v1::IngestChunk chunk;
+            chunk.mutable_header()->set_name(ds.items[i].name);
+            chunk.mutable_header()->set_label(ds.classes[ds.items[i].label]);
+            chunk.set_data(meshes[i]);
+            writer->Write(chunk);
+            writer->WritesDone();
+            if (!writer->Finish().ok()) ++failed;
+            ids[i] = reply.id();
+          }
+        });
+      for (auto& t : threads) t.join();
+      const double secs = w.lap();
+      std::printf("bulk ingest: %zu shapes in %.2f s = %.1f shapes/s (%d client streams, %d failed)\n",
+                  ds.items.size(), secs, ds.items.size() / secs, jobs, failed.load());
+      shape::v1::TrainReply tr;
+      auto c = context(600);
+      s.stub->TrainVocabulary(c.get(), shape::v1::TrainRequest(), &tr);
+      std::printf("train: %.2f s (vocabulary %lld)\n", w.lap(), static_cast<long long>(tr.vocabulary().id()));
+      queryLatencies(s, ids, meshes, queries, mesh_queries,
+                     std::to_string(ds.items.size()) + " shapes, " + s.collection->stats().index);
+    }
+    if (total > static_cast<int>(ds.items.size())) {
+      // 3. Synthetic pyramids: mixtures of two real ones with multiplicative noise.
+      shape::Stopwatch w;
+      {
+        shape::Store store(db);
+        const auto active = *store.activeVocabulary();
+        const auto real = store.histograms(active.id);
+        const int words = active.vocabulary.size();
+        std::mt19937 rng(1);
+        std::uniform_int_distribution<size_t> pick(0, real.size() - 1);
+        std::uniform_real_distribution<double> mix(0, 0.3);
+        std::normal_distribution<double> noise(0, 0.1);
+        const int extra = total - static_cast<int>(real.size());
+        for (int done = 0; done < extra;) {
+          std::vector<std::pair<std::string, Eigen::VectorXd>> batch;
+          for (int b = 0; b < 10000 && done < extra; ++b, ++done) {
+            const double t = mix(rng);
+            Eigen::VectorXd v = (1 - t) * real[pick(rng)].second + t * real[pick(rng)].second;
+            for (int j = 0; j < v.size(); ++j) v[j] = std::max(0.0, v[j] * (1 + noise(rng)));
+            for (int p = 0; p * words < v.size(); ++p) {
+              auto seg = v.segment(p * words, words);
+              seg /= std::max(seg.sum(), 1e-12);
+            }
+            if (active.pyramid.levels > 0) v /= v.norm();
+            batch.emplace_back("synthetic-" + std::to_string(done), v);
+          }
+          store.insertSyntheticShapes(batch, active.id);
+        }
+      }
+      std::printf("inserted synthetic pyramids up to %d: %.1f s\n", total, w.lap());
+      Served s(db, options);
+      std::printf("reopen (load %d pyramids, build %s index): %.1f s\n", total,
+                  s.collection->stats().index.c_str(), w.lap());
+      queryLatencies(s, ids, meshes, queries, mesh_queries,
+                     std::to_string(total) + " shapes, " + s.collection->stats().index);
+      // Recall@10 of the served (index + exact re-rank) answers against exact ranking.
+      int hits = 0, all = 0;
+      for (int q = 0; q < 200; ++q) {
+        shape::v1::QueryRequest req;
+        req.set_id(ids[(q * 13) % ids.size()]);
+        req.set_top_k(10);
+        shape::v1::QueryReply fast, exact;
+        auto c1 = context();
+        s.stub->Query(c1.get(), req, &fast);
+        req.set_exact(true);
+        auto c2 = context();
+        s.stub->Query(c2.get(), req, &exact);
+        std::set<int64_t> got;
+        for (const auto& m : fast.matches()) got.insert(m.id());
+        for (const auto& m : exact.matches()) hits += got.count(m.id());
+        all += exact.matches_size();
+      }
+      std::printf("recall@10 against exact ranking at %d shapes: %.4f (200 queries)\n", total,
+                  static_cast<double>(hits) / std::max(all, 1));
+    }
+    if (total > static_cast<int>(ds.items.size())) {
+      // The index file written on close is reused on the next open.
+      shape::Stopwatch w;
+      Served s(db, options);
+      std::printf("reopen with the saved index file: %.1f s (%s over %lld)\n", w.lap(),
+                  s.collection->stats().index.c_str(),
+                  static_cast<long long>(s.collection->stats().indexed));
+    }
+    fs::remove_all(dir);
+    return 0;
+  } catch (const shape::Error& e) {
+    std::cerr << "error (" << shape::errorCodeName(e.code()) << "): " << e.what() << "\n";
+    return 1;
+  }
+}
