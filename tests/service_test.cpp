@@ -516,6 +516,14 @@ TEST(Service, EvaluateThroughTheServerEqualsEvaluateLocal) {
     EXPECT_NEAR(remote[k].get<double>(), local[k].get<double>(), 1e-12) << k;
   EXPECT_EQ(remote["per_class"], local["per_class"]);
   EXPECT_DOUBLE_EQ(remote["NN"].get<double>(), 1.0);
+  // The server-side Evaluate call gives the same measures.
+  v1::EvaluateReply ev;
+  auto ec = ctx();
+  ASSERT_TRUE(server.stub().Evaluate(ec.get(), v1::EvaluateRequest(), &ev).ok());
+  EXPECT_EQ(ev.shapes(), 12);
+  EXPECT_NEAR(ev.overall().dcg(), local["DCG"].get<double>(), 1e-12);
+  EXPECT_NEAR(ev.overall().ft(), local["FT"].get<double>(), 1e-12);
+  EXPECT_EQ(ev.per_class_size(), 3);
 
   // The CLI's other commands, with their JSON.
   ASSERT_EQ(runClient("--server " + server.address() + " stats --json", &out), 0) << out;
