@@ -58,8 +58,8 @@ int main(int argc, char** argv) {
       ->required();
   evaluate->add_flag("--local", local, "Compute everything in this process (else use --server)");
   evaluate->add_option("--labels", ev.labels, "Label file (labels.tsv or .cla) to use");
-  evaluate->add_option("--descriptor", ev_descriptor, "Point signature: sgws, hks, wks, sihks")
-      ->default_val("sgws")->check(CLI::IsMember({"sgws", "hks", "wks", "sihks"}));
+  evaluate->add_option("--descriptor", ev_descriptor, "Point signature: sgws, hks, wks, sihks, fsg")
+      ->default_val("sgws")->check(CLI::IsMember({"sgws", "hks", "wks", "sihks", "fsg"}));
   evaluate->add_option("--R", ev.options.descriptor.sgws.resolution, "SGWS resolution R")
       ->default_val(ev.options.descriptor.sgws.resolution)->check(CLI::Range(1, 12));
   evaluate->add_option("--scales", ev_scales, "SGWS scale variant: paper or authors")

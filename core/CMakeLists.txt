@@ -1,5 +1,5 @@
 # One library per layer; each depends only on the layers below it:
-# util -> mesh -> spectral -> descriptors -> bof -> retrieval -> store, index -> collection.
+# util -> mesh -> spectral -> descriptors -> bof -> fsg -> retrieval -> store, index -> collection.
 
 add_library(shape_util util/error.cpp)
 target_include_directories(shape_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -44,12 +44,17 @@ add_library(shape_bof
 target_link_libraries(shape_bof PUBLIC shape_util Eigen3::Eigen PRIVATE OpenMP::OpenMP_CXX)
 shape_warnings(shape_bof)
 
+# The feature structural graph descriptor and its uses (Xia & Hao).
+add_library(shape_fsg fsg/fsg_descriptor.cpp fsg/fsg_apps.cpp)
+target_link_libraries(shape_fsg PUBLIC shape_descriptors shape_bof PRIVATE OpenMP::OpenMP_CXX)
+shape_warnings(shape_fsg)
+
 add_library(shape_retrieval
   retrieval/measures.cpp
   retrieval/dataset.cpp
   retrieval/spectrum_cache.cpp
   retrieval/pipeline.cpp)
-target_link_libraries(shape_retrieval PUBLIC shape_descriptors shape_bof PRIVATE OpenMP::OpenMP_CXX)
+target_link_libraries(shape_retrieval PUBLIC shape_descriptors shape_bof shape_fsg PRIVATE OpenMP::OpenMP_CXX)
 shape_warnings(shape_retrieval)
 
 # Store and index: SQLite and FLANN each behind one header, in one .cpp.

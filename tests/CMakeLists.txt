@@ -30,3 +30,5 @@ target_link_libraries(service_test PRIVATE shape_proto shape_store shape_mesh)
 target_compile_definitions(service_test PRIVATE
   SHAPE_SERVER_BINARY="$<TARGET_FILE:shape-server>" SHAPE_CLIENT_BINARY="$<TARGET_FILE:shape-client>")
 add_dependencies(service_test shape-server shape-client)
+shape_test(fsg_test fsg_test.cpp)
+target_link_libraries(fsg_test PRIVATE shape_fsg)

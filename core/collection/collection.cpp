@@ -136,7 +136,7 @@ ShapeFeatures Collection::computeFeatures(const std::string& bytes, const std::s
       computeEigenbasis(pm.mesh, eigenOptionsFor(options_.pipeline, pm.mesh.numVertices()));
   if (seconds) (*seconds)["spectrum"] = watch.lap();
   ShapeFeatures f;
-  f.descriptor = computeDescriptor(basis, options_.pipeline.descriptor);
+  f.descriptor = pointDescriptor(basis, options_.pipeline);
   if (seconds) (*seconds)["descriptor"] = watch.lap();
   f.eigenvalues = basis.values;
   f.phi2 = secondEigenvector(basis);

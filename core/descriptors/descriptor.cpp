@@ -9,8 +9,9 @@ DescriptorType parseDescriptorType(const std::string& name) {
   if (name == "hks") return DescriptorType::kHks;
   if (name == "wks") return DescriptorType::kWks;
   if (name == "sihks") return DescriptorType::kSihks;
+  if (name == "fsg") return DescriptorType::kFsg;
   throw Error(ErrorCode::kInvalidArgument,
-              "unknown descriptor '" + name + "' (use sgws, hks, wks or sihks)");
+              "unknown descriptor '" + name + "' (use sgws, hks, wks, sihks or fsg)");
 }
 
 const char* descriptorTypeName(DescriptorType type) {
@@ -19,6 +20,7 @@ const char* descriptorTypeName(DescriptorType type) {
     case DescriptorType::kHks: return "hks";
     case DescriptorType::kWks: return "wks";
     case DescriptorType::kSihks: return "sihks";
+    case DescriptorType::kFsg: return "fsg";
   }
   return "sgws";
 }
@@ -29,6 +31,9 @@ Eigen::MatrixXd computeDescriptor(const Eigenbasis& basis, const DescriptorOptio
     case DescriptorType::kHks: return hks(basis, options.hks);
     case DescriptorType::kWks: return wks(basis, options.wks);
     case DescriptorType::kSihks: return sihks(basis, options.sihks);
+    case DescriptorType::kFsg:
+      throw Error(ErrorCode::kInvalidArgument,
+                  "the fsg descriptor is computed by fsgDescriptor() (core/fsg), not here");
   }
   return sgws(basis, options.sgws);
 }

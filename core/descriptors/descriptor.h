@@ -11,7 +11,9 @@
 
 namespace shape {
 
-enum class DescriptorType { kSgws, kHks, kWks, kSihks };
+// kFsg (the feature structural graph, core/fsg/) is computed one layer up, by the
+// retrieval pipeline; computeDescriptor() rejects it.
+enum class DescriptorType { kSgws, kHks, kWks, kSihks, kFsg };
 
 struct DescriptorOptions {
   DescriptorType type = DescriptorType::kSgws;  // which signature

@@ -22,6 +22,12 @@ std::string describeOptions(const RetrievalOptions& o) {
     s << " R=" << o.descriptor.sgws.resolution
       << " scales=" << (o.descriptor.sgws.scales == SgwsScales::kPaper ? "paper" : "authors")
       << " dedup=" << o.descriptor.sgws.drop_duplicates;
+  if (o.descriptor.type == DescriptorType::kFsg) {
+    s << " scales=";
+    for (size_t i = 0; i < o.fsg.scales.size(); ++i) s << (i ? "," : "") << o.fsg.scales[i];
+    s << " samples=" << o.fsg.samples << " eigenvalues=" << o.fsg.eigenvalues
+      << " hks_times=" << o.fsg.hks.num_times;
+  }
   s << " vocab=" << o.vocabulary.size << " normalize=" << o.vocabulary.normalize_rows << " seed=" << o.vocabulary.seed
     << " coding=" << codingName(o.coding) << " levels=" << o.pyramid.levels
     << " combine=" << combineName(o.pyramid.combine)
@@ -64,6 +70,11 @@ Eigenbasis spectrumOf(const std::string& bytes, const std::string& path,
   } catch (const Error& e) {
     throw Error(e.code(), path + ": " + e.what());
   }
+}
+
+Eigen::MatrixXd pointDescriptor(const Eigenbasis& basis, const RetrievalOptions& options) {
+  if (options.descriptor.type == DescriptorType::kFsg) return fsgDescriptor(basis, options.fsg);
+  return computeDescriptor(basis, options.descriptor);
 }
 
 Eigen::VectorXd shapePyramid(const Eigenbasis& basis, const Eigen::MatrixXd& descriptor,
@@ -141,7 +152,7 @@ EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions&
 
   std::vector<Eigen::MatrixXd> desc(N);
 #pragma omp parallel for schedule(dynamic, 4)
-  for (int i = 0; i < N; ++i) desc[i] = computeDescriptor(bases[i], options.descriptor);
+  for (int i = 0; i < N; ++i) desc[i] = pointDescriptor(bases[i], options);
   res.seconds["descriptors"] = watch.lap();
   if (progress) progress("descriptors", N, N);
 

@@ -12,6 +12,7 @@
 #include "bof/pyramid.h"
 #include "bof/vocabulary.h"
 #include "descriptors/descriptor.h"
+#include "fsg/fsg_descriptor.h"
 #include "mesh/prepare_mesh.h"
 #include "retrieval/dataset.h"
 #include "retrieval/measures.h"
@@ -25,6 +26,7 @@ struct RetrievalOptions {
   PrepareOptions prepare;          // decimation (0 = keep) and area normalisation
   EigenOptions eigen;              // k = 150 eigenpairs
   DescriptorOptions descriptor;    // SGWS
+  FsgOptions fsg;                  // when descriptor.type is kFsg
   VocabularyOptions vocabulary;    // 48 words
   Coding coding = Coding::kSoft;   // kernel codebook
   PyramidOptions pyramid;          // levels, level combination, per-level metric
@@ -57,6 +59,9 @@ EigenOptions eigenOptionsFor(const RetrievalOptions& options, int vertices);
 Eigenbasis spectrumOf(const std::string& bytes, const std::string& path,
                       const RetrievalOptions& options, const SpectrumCache& cache,
                       bool* cache_hit = nullptr);
+
+// The point signature the options name, FSG included (#V by d).
+Eigen::MatrixXd pointDescriptor(const Eigenbasis& basis, const RetrievalOptions& options);
 
 // The pyramid vector of one shape.
 Eigen::VectorXd shapePyramid(const Eigenbasis& basis, const Eigen::MatrixXd& descriptor,

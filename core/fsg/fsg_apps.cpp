@@ -1,0 +1,70 @@
+#include "fsg/fsg_apps.h"
+
+#include <limits>
+
+#include "bof/kmeans.h"
+#include "util/error.h"
+
+namespace shape {
+
+Eigen::MatrixXd registrationDistances(const Eigen::MatrixXd& descriptor, const Eigenbasis& basis,
+                                      const FsgOptions& options, int v) {
+  if (v < 0 || v >= descriptor.rows())
+    throw Error(ErrorCode::kInvalidArgument, "vertex " + std::to_string(v) + " is not in 0.." +
+                                                 std::to_string(descriptor.rows() - 1));
+  const int S = static_cast<int>(options.scales.size());
+  Eigen::MatrixXd D(descriptor.rows(), S);
+  for (int s = 0; s < S; ++s) {
+    const Eigen::MatrixXd X = fsgScale(descriptor, basis, options, s);
+    D.col(s) = (X.rowwise() - X.row(v)).rowwise().norm();
+  }
+  return D;
+}
+
+std::vector<int> farthestPoints(const Eigen::MatrixXd& P, int count) {
+  const int n = static_cast<int>(P.rows());
+  if (count < 1) throw Error(ErrorCode::kInvalidArgument, "ask for at least one point");
+  count = std::min(count, n);
+  Eigen::Index first = 0;
+  (P.rowwise() - P.colwise().mean()).rowwise().squaredNorm().maxCoeff(&first);
+  std::vector<int> out = {static_cast<int>(first)};
+  Eigen::VectorXd d = Eigen::VectorXd::Constant(n, std::numeric_limits<double>::infinity());
+  while (static_cast<int>(out.size()) < count) {
+    d = d.cwiseMin((P.rowwise() - P.row(out.back())).rowwise().squaredNorm());
+    Eigen::Index next = 0;
+    d.maxCoeff(&next);
+    out.push_back(static_cast<int>(next));
+  }
+  return out;
+}
+
+std::vector<PointMatch> correspond(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
+                                   const std::vector<int>& points) {
+  if (A.cols() != B.cols())
+    throw Error(ErrorCode::kInvalidArgument, "the two descriptors have different dimensions");
+  std::vector<PointMatch> out;
+  for (int a : points) {
+    if (a < 0 || a >= A.rows()) throw Error(ErrorCode::kInvalidArgument, "point out of range");
+    Eigen::Index b = 0;
+    const double d2 = (B.rowwise() - A.row(a)).rowwise().squaredNorm().minCoeff(&b);
+    out.push_back({a, static_cast<int>(b), std::sqrt(d2)});
+  }
+  return out;
+}
+
+Eigen::VectorXi segment(const Eigen::MatrixXd& descriptor, const Eigen::MatrixXd& positions,
+                        const SegmentOptions& o) {
+  if (descriptor.rows() != positions.rows())
+    throw Error(ErrorCode::kInvalidArgument, "descriptor and positions differ in vertex count");
+  if (o.k < 1 || o.k > descriptor.rows())
+    throw Error(ErrorCode::kInvalidArgument, "k must be 1..#vertices");
+  Eigen::MatrixXd X(descriptor.rows(), descriptor.cols() + positions.cols());
+  X << descriptor, o.coordinate_weight * positions;
+  KMeansOptions km;
+  km.k = o.k;
+  km.seed = o.seed;
+  km.restarts = o.restarts;
+  return kmeans(X, km).labels;
+}
+
+}  // namespace shape

@@ -1,0 +1,42 @@
+// What a user does with the FSG descriptor (Xia & Hao §3): multi-scale registration, sparse
+// correspondence and segmentation. Inputs are descriptor matrices from fsgDescriptor().
+#pragma once
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "fsg/fsg_descriptor.h"
+
+namespace shape {
+
+// #V by #scales: the Euclidean descriptor distance of every vertex to vertex v at each scale.
+Eigen::MatrixXd registrationDistances(const Eigen::MatrixXd& descriptor, const Eigenbasis& basis,
+                                      const FsgOptions& options, int v);
+
+// `count` well-spread vertices by farthest-point sampling of the rows of `points` (3D
+// positions), starting from the row farthest from their centroid (so the choice does not
+// depend on vertex order or on a rigid motion).
+std::vector<int> farthestPoints(const Eigen::MatrixXd& points, int count);
+
+struct PointMatch {
+  int a = 0, b = 0;    // vertices of the two shapes
+  double distance = 0; // their descriptor distance
+};
+
+// Each chosen vertex of A matched to the vertex of B with the nearest descriptor.
+std::vector<PointMatch> correspond(const Eigen::MatrixXd& descriptor_a,
+                                   const Eigen::MatrixXd& descriptor_b,
+                                   const std::vector<int>& points_a);
+
+struct SegmentOptions {
+  int k = 7;                       // segments (the paper's 7)
+  double coordinate_weight = 1.0;  // weight of the unit-area coordinates against the descriptor
+  unsigned seed = 1;               // k-means++ seed
+  int restarts = 5;
+};
+
+// k-means labels (0..k-1) of [descriptor | weight · positions], positions of the unit-area mesh.
+Eigen::VectorXi segment(const Eigen::MatrixXd& descriptor, const Eigen::MatrixXd& positions,
+                        const SegmentOptions& options = {});
+
+}  // namespace shape
