@@ -6,6 +6,7 @@
 
 #include "describe_command.h"
 #include "evaluate_command.h"
+#include "fsg_commands.h"
 #include "server_commands.h"
 #include "util/error.h"
 
@@ -162,6 +163,54 @@ int main(int argc, char** argv) {
   auto* stats = app.add_subcommand("stats", "What the server stores");
   stats->add_flag("--json", stats_json, "Print one JSON object");
 
+  // The feature structural graph descriptor's uses (in-process).
+  shape::FsgArgs fsg;
+  auto add_fsg = [&](CLI::App* c) {
+    c->add_option("--scales", fsg.fsg.scales,
+                  "Neighbourhood radii as fractions of the largest biharmonic distance")
+        ->delimiter(',')->default_str("0.05,0.25")->check(CLI::Range(1e-6, 1.0));
+    c->add_option("--samples", fsg.fsg.samples, "Poisson-disk samples per neighbourhood")
+        ->default_val(fsg.fsg.samples)->check(CLI::Range(1, 1000));
+    c->add_option("--eigenpairs", fsg.eigenpairs, "Eigenpairs of the basis")
+        ->default_val(fsg.eigenpairs)->check(CLI::Range(3, 100000));
+    c->add_flag("--json", fsg.json, "Print one JSON object");
+  };
+  std::string reg_mesh;
+  int reg_vertex = 0, reg_top = 10;
+  auto* reg = app.add_subcommand(
+      "register", "Descriptor distance of every vertex to one vertex, per scale (FSG)");
+  int64_t reg_id = 0, seg_id = 0;
+  std::vector<int64_t> cor_ids;
+  reg->add_option("MESH", reg_mesh, "Mesh file (or --id for a stored shape)");
+  reg->add_option("--id", reg_id, "A shape stored in the server (--server) instead of a file");
+  reg->add_option("--vertex", reg_vertex, "The chosen vertex (index in the file)")->required();
+  reg->add_option("--top", reg_top, "Most similar vertices listed per scale")->default_val(reg_top);
+  reg->add_option("--out", fsg.out, "Write FILE.ply coloured blue (near) to red (far); "
+                                    "FILE.<scale>.ply with several scales");
+  add_fsg(reg);
+  std::string cor_a, cor_b;
+  int cor_points = 50;
+  auto* cor = app.add_subcommand("correspond", "Sparse correspondence from A to B (FSG)");
+  cor->add_option("A", cor_a, "First mesh");
+  cor->add_option("B", cor_b, "Second mesh");
+  cor->add_option("--ids", cor_ids, "Two shapes stored in the server instead of files")
+      ->expected(2);
+  cor->add_option("--points", cor_points, "Farthest-point samples of A to match")
+      ->default_val(cor_points)->check(CLI::Range(1, 100000));
+  cor->add_option("--out", fsg.out, "Write PREFIX.a.ply and PREFIX.b.ply with matching colours");
+  add_fsg(cor);
+  std::string seg_mesh;
+  shape::SegmentOptions seg_opts;
+  auto* seg = app.add_subcommand("segment", "k-means segmentation on FSG + coordinates");
+  seg->add_option("MESH", seg_mesh, "Mesh file (or --id for a stored shape)");
+  seg->add_option("--id", seg_id, "A shape stored in the server (--server) instead of a file");
+  seg->add_option("--k", seg_opts.k, "Segments")->default_val(seg_opts.k)->check(CLI::Range(1, 1000));
+  seg->add_option("--coordinate-weight", seg_opts.coordinate_weight,
+                  "Weight of the (unit-area) coordinates")->default_val(seg_opts.coordinate_weight);
+  seg->add_option("--seed", seg_opts.seed, "k-means seed")->default_val(seg_opts.seed);
+  seg->add_option("--out", fsg.out, "Write a PLY coloured by segment");
+  add_fsg(seg);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -196,6 +245,33 @@ int main(int argc, char** argv) {
       return shape::runEvaluate(ev, std::cout, std::cerr);
     }
     if (ingest->parsed()) return shape::runIngest(conn, ing, std::cout, std::cerr);
+    auto one_of = [](bool file, bool id, const char* what) {
+      if (file == id) std::cerr << "error: " << what << " takes a mesh file or a stored id (one)\n";
+      return file != id;
+    };
+    if (reg->parsed()) {
+      if (!one_of(!reg_mesh.empty(), reg_id != 0, "register")) return 2;
+      if (reg_id)
+        return shape::runRegisterRemote(conn, reg_id, reg_vertex, reg_top, fsg.fsg.scales,
+                                        fsg.fsg.samples, fsg.eigenpairs, fsg.json, std::cout, std::cerr);
+      return shape::runRegister(reg_mesh, reg_vertex, reg_top, fsg, std::cout, std::cerr);
+    }
+    if (cor->parsed()) {
+      if (!one_of(!cor_a.empty() && !cor_b.empty(), !cor_ids.empty(), "correspond (A B or --ids)"))
+        return 2;
+      if (!cor_ids.empty())
+        return shape::runCorrespondRemote(conn, cor_ids[0], cor_ids[1], cor_points, fsg.fsg.scales,
+                                          fsg.fsg.samples, fsg.eigenpairs, fsg.json, std::cout, std::cerr);
+      return shape::runCorrespond(cor_a, cor_b, cor_points, fsg, std::cout, std::cerr);
+    }
+    if (seg->parsed()) {
+      if (!one_of(!seg_mesh.empty(), seg_id != 0, "segment")) return 2;
+      if (seg_id)
+        return shape::runSegmentRemote(conn, seg_id, seg_opts.k, seg_opts.seed,
+                                       seg_opts.coordinate_weight, fsg.fsg.scales, fsg.fsg.samples,
+                                       fsg.eigenpairs, fsg.json, std::cout, std::cerr);
+      return shape::runSegment(seg_mesh, seg_opts, fsg, std::cout, std::cerr);
+    }
     if (query->parsed()) {
       if (q.mesh.empty() == (q.id == 0)) {
         std::cerr << "error: query takes a MESH file or --id ID (one of them)\n";

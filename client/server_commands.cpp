@@ -648,4 +648,113 @@ int runEvaluateServer(const ConnectionArgs& c, const EvaluateArgs& a, std::ostre
   }
 }
 
+namespace {
+v1::FsgParams fsgParams(const std::vector<double>& scales, int samples, int eigenpairs) {
+  v1::FsgParams p;
+  for (double x : scales) p.add_scales(x);
+  p.set_samples(samples);
+  p.set_eigenpairs(eigenpairs);
+  return p;
+}
+}  // namespace
+
+int runRegisterRemote(const ConnectionArgs& c, int64_t id, int vertex, int top,
+                      const std::vector<double>& scales, int samples, int eigenpairs, bool json,
+                      std::ostream& out, std::ostream& err) {
+  try {
+    Client client(c);
+    v1::RegisterRequest req;
+    req.set_id(id);
+    req.set_vertex(vertex);
+    req.set_top(top);
+    *req.mutable_fsg() = fsgParams(scales, samples, eigenpairs);
+    v1::RegisterReply reply;
+    auto ctx = client.context(5);
+    if (grpc::Status s = client.stub().Register(ctx.get(), req, &reply); !s.ok())
+      return fail(err, s, "register");
+    nlohmann::json j = {{"id", id}, {"vertex", vertex}, {"seconds", reply.seconds()}};
+    for (const auto& sc : reply.scales()) {
+      nlohmann::json list = nlohmann::json::array();
+      for (int v : sc.most_similar()) list.push_back({{"vertex", v}, {"distance", sc.distances(v)}});
+      j["scales"].push_back({{"scale", sc.scale()}, {"most_similar", list}});
+    }
+    if (json) {
+      out << j.dump(2) << "\n";
+    } else {
+      out << "shape " << id << ": descriptor distance to vertex " << vertex << "\n";
+      for (const auto& sc : j["scales"]) {
+        out << "scale " << sc["scale"].get<double>() << ", most similar:";
+        for (const auto& m : sc["most_similar"]) out << " " << m["vertex"].get<int>();
+        out << "\n";
+      }
+    }
+    return 0;
+  } catch (const Error& e) {
+    err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";
+    return 1;
+  }
+}
+
+int runCorrespondRemote(const ConnectionArgs& c, int64_t id_a, int64_t id_b, int points,
+                        const std::vector<double>& scales, int samples, int eigenpairs,
+                        bool json, std::ostream& out, std::ostream& err) {
+  try {
+    Client client(c);
+    v1::CorrespondRequest req;
+    req.set_id_a(id_a);
+    req.set_id_b(id_b);
+    req.set_points(points);
+    *req.mutable_fsg() = fsgParams(scales, samples, eigenpairs);
+    v1::CorrespondReply reply;
+    auto ctx = client.context(5);
+    if (grpc::Status s = client.stub().Correspond(ctx.get(), req, &reply); !s.ok())
+      return fail(err, s, "correspond");
+    nlohmann::json j = {{"a", id_a}, {"b", id_b}, {"matches", nlohmann::json::array()}};
+    for (const auto& m : reply.matches())
+      j["matches"].push_back({{"a", m.a()}, {"b", m.b()}, {"distance", m.distance()}});
+    if (json) {
+      out << j.dump(2) << "\n";
+    } else {
+      out << reply.matches_size() << " points of shape " << id_a << " matched on shape " << id_b << "\n";
+      for (const auto& m : reply.matches())
+        out << "  " << m.a() << " -> " << m.b() << "  (" << m.distance() << ")\n";
+    }
+    return 0;
+  } catch (const Error& e) {
+    err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";
+    return 1;
+  }
+}
+
+int runSegmentRemote(const ConnectionArgs& c, int64_t id, int k, unsigned seed,
+                     double coordinate_weight, const std::vector<double>& scales, int samples,
+                     int eigenpairs, bool json, std::ostream& out, std::ostream& err) {
+  try {
+    Client client(c);
+    v1::SegmentRequest req;
+    req.set_id(id);
+    req.set_k(k);
+    req.set_seed(seed);
+    req.set_coordinate_weight(coordinate_weight);
+    *req.mutable_fsg() = fsgParams(scales, samples, eigenpairs);
+    v1::SegmentReply reply;
+    auto ctx = client.context(5);
+    if (grpc::Status s = client.stub().Segment(ctx.get(), req, &reply); !s.ok())
+      return fail(err, s, "segment");
+    const std::vector<int> labels(reply.labels().begin(), reply.labels().end());
+    const std::vector<int> sizes(reply.sizes().begin(), reply.sizes().end());
+    if (json) {
+      out << nlohmann::json{{"id", id}, {"k", k}, {"labels", labels}, {"sizes", sizes}}.dump() << "\n";
+    } else {
+      out << "shape " << id << ": " << k << " segments of sizes";
+      for (int n : sizes) out << " " << n;
+      out << "\n";
+    }
+    return 0;
+  } catch (const Error& e) {
+    err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";
+    return 1;
+  }
+}
+
 }  // namespace shape

@@ -58,4 +58,16 @@ int runStats(const ConnectionArgs& c, bool json, std::ostream& out, std::ostream
 int runEvaluateServer(const ConnectionArgs& c, const EvaluateArgs& a, std::ostream& out,
                       std::ostream& err);
 
+// The FSG calls on stored shapes (register --id, correspond --ids, segment --id); JSON and
+// text as the local commands print them.
+int runRegisterRemote(const ConnectionArgs& c, int64_t id, int vertex, int top,
+                      const std::vector<double>& scales, int samples, int eigenpairs, bool json,
+                      std::ostream& out, std::ostream& err);
+int runCorrespondRemote(const ConnectionArgs& c, int64_t id_a, int64_t id_b, int points,
+                        const std::vector<double>& scales, int samples, int eigenpairs,
+                        bool json, std::ostream& out, std::ostream& err);
+int runSegmentRemote(const ConnectionArgs& c, int64_t id, int k, unsigned seed,
+                     double coordinate_weight, const std::vector<double>& scales, int samples,
+                     int eigenpairs, bool json, std::ostream& out, std::ostream& err);
+
 }  // namespace shape

@@ -1,7 +1,11 @@
 #include "service.h"
 
 #include <iostream>
+#include <algorithm>
+#include <limits>
 #include <new>
+
+#include "util/timer.h"
 
 namespace shape {
 namespace {
@@ -105,6 +109,14 @@ Status tooLarge(const std::string& name, int64_t limit) {
   return Status(StatusCode::RESOURCE_EXHAUSTED,
                 "'" + name + "' is larger than the limit of " + std::to_string(limit) +
                     " bytes (server flag --max-mesh-mb)");
+}
+
+FsgOptions fsgOptionsOf(const v1::FsgParams& p, int* eigenpairs) {
+  FsgOptions o;
+  if (p.scales_size() > 0) o.scales.assign(p.scales().begin(), p.scales().end());
+  if (p.samples() != 0) o.samples = p.samples();
+  *eigenpairs = p.eigenpairs() == 0 ? 100 : p.eigenpairs();
+  return o;
 }
 
 }  // namespace
@@ -334,6 +346,78 @@ Status ShapeService::Evaluate(grpc::ServerContext* context, const v1::EvaluateRe
     reply->set_shapes(e.shapes);
     reply->set_vocabulary_id(e.vocabulary_id);
     reply->set_seconds(e.seconds);
+    return Status::OK;
+  });
+}
+
+Status ShapeService::Register(grpc::ServerContext* context, const v1::RegisterRequest* request,
+                              v1::RegisterReply* reply) {
+  return guarded(context, [&]() -> Status {
+    Stopwatch w;
+    int k = 0;
+    const FsgOptions o = fsgOptionsOf(request->fsg(), &k);
+    const FsgShape s = collection_.fsgOf(request->id(), o, k);
+    const int v = s.preparedVertex(request->vertex());
+    const Eigen::MatrixXd D = registrationDistances(s.descriptor, s.basis, o, v);
+    const int top = request->top() == 0 ? 10 : std::clamp(request->top(), 1, 10000);
+    for (int c = 0; c < D.cols(); ++c) {
+      v1::ScaleDistances* out = reply->add_scales();
+      out->set_scale(o.scales[c]);
+      for (int p : s.mesh.vertex_map)  // file vertex -> prepared vertex
+        out->add_distances(p >= 0 ? D(p, c) : std::numeric_limits<double>::quiet_NaN());
+      std::vector<int> order(D.rows());
+      for (int i = 0; i < static_cast<int>(order.size()); ++i) order[i] = i;
+      const int n = std::min<int>(top, static_cast<int>(order.size()));
+      std::partial_sort(order.begin(), order.begin() + n, order.end(), [&](int a, int b) {
+        return D(a, c) < D(b, c) || (D(a, c) == D(b, c) && a < b);
+      });
+      for (int r = 0; r < n; ++r) out->add_most_similar(s.input_of[order[r]]);
+    }
+    reply->set_seconds(w.lap());
+    return Status::OK;
+  });
+}
+
+Status ShapeService::Correspond(grpc::ServerContext* context, const v1::CorrespondRequest* request,
+                                v1::CorrespondReply* reply) {
+  return guarded(context, [&]() -> Status {
+    Stopwatch w;
+    int k = 0;
+    const FsgOptions o = fsgOptionsOf(request->fsg(), &k);
+    const FsgShape a = collection_.fsgOf(request->id_a(), o, k);
+    const FsgShape b = collection_.fsgOf(request->id_b(), o, k);
+    const int points = request->points() == 0 ? 50 : request->points();
+    if (points < 1 || points > 100000)
+      return Status(StatusCode::INVALID_ARGUMENT, "points must be 1..100000");
+    for (const PointMatch& m :
+         correspond(a.descriptor, b.descriptor, farthestPoints(a.mesh.mesh.V, points))) {
+      v1::PointMatch* out = reply->add_matches();
+      out->set_a(a.input_of[m.a]);
+      out->set_b(b.input_of[m.b]);
+      out->set_distance(m.distance);
+    }
+    reply->set_seconds(w.lap());
+    return Status::OK;
+  });
+}
+
+Status ShapeService::Segment(grpc::ServerContext* context, const v1::SegmentRequest* request,
+                             v1::SegmentReply* reply) {
+  return guarded(context, [&]() -> Status {
+    Stopwatch w;
+    int k = 0;
+    const FsgOptions o = fsgOptionsOf(request->fsg(), &k);
+    const FsgShape s = collection_.fsgOf(request->id(), o, k);
+    SegmentOptions so;
+    if (request->k() != 0) so.k = request->k();
+    if (request->seed() != 0) so.seed = request->seed();
+    if (request->coordinate_weight() != 0) so.coordinate_weight = request->coordinate_weight();
+    const Eigen::VectorXi labels = segment(s.descriptor, s.mesh.mesh.V, so);
+    std::vector<int> sizes(so.k, 0);
+    for (Eigen::Index v = 0; v < labels.size(); ++v) ++sizes[labels[v]];
+    for (int p : s.mesh.vertex_map) reply->add_labels(p >= 0 ? labels[p] : -1);
+    for (int n : sizes) reply->add_sizes(n);
+    reply->set_seconds(w.lap());
     return Status::OK;
   });
 }

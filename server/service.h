@@ -45,6 +45,12 @@ class ShapeService final : public v1::ShapeRetrieval::Service {
                      v1::StatsReply* reply) override;
   grpc::Status Evaluate(grpc::ServerContext* context, const v1::EvaluateRequest* request,
                         v1::EvaluateReply* reply) override;
+  grpc::Status Register(grpc::ServerContext* context, const v1::RegisterRequest* request,
+                        v1::RegisterReply* reply) override;
+  grpc::Status Correspond(grpc::ServerContext* context, const v1::CorrespondRequest* request,
+                          v1::CorrespondReply* reply) override;
+  grpc::Status Segment(grpc::ServerContext* context, const v1::SegmentRequest* request,
+                       v1::SegmentReply* reply) override;
 
  private:
   grpc::Status authorize(grpc::ServerContext* context) const;

@@ -12,6 +12,7 @@
 #include <chrono>
 #include <fcntl.h>
 
+#include <filesystem>
 #include <fstream>
 #include <future>
 #include <mutex>
@@ -569,6 +570,69 @@ TEST(Service, TlsAndTokenThroughTheClient) {
       << out;
   ASSERT_EQ(runClient(base + "--tls-ca " + cert + " stats --json", &out), 0) << out;
   EXPECT_EQ(nlohmann::json::parse(out)["shapes"], 1);
+}
+
+TEST(Service, FsgCommandsLocallyAndOnStoredShapesAgree) {
+  test::TempDir dir("fsg");
+  std::string labels, cla;
+  test::writeArticulatedSet(dir, &labels, &cla);
+  ServerProcess server(dir.file("f.db"));
+  const std::string a = dir.file("T0.off"), b = dir.file("T1.off");
+  v1::IngestReply ra, rb;
+  ASSERT_TRUE(ingest(server.stub(), "T0.off", readAll(a), "", &ra).ok());
+  ASSERT_TRUE(ingest(server.stub(), "T1.off", readAll(b), "", &rb).ok());
+  const std::string srv = "--server " + server.address() + " ";
+  std::string local, remote;
+
+  ASSERT_EQ(runClient("register " + a + " --vertex 7 --top 5 --json --out " + dir.file("r.ply"), &local), 0) << local;
+  ASSERT_EQ(runClient(srv + "register --id " + std::to_string(ra.id()) + " --vertex 7 --top 5 --json", &remote), 0)
+      << remote;
+  const auto jl = nlohmann::json::parse(local), jr = nlohmann::json::parse(remote);
+  ASSERT_EQ(jl["scales"].size(), 2u);
+  for (int s = 0; s < 2; ++s)
+    for (int r = 0; r < 5; ++r)
+      EXPECT_EQ(jl["scales"][s]["most_similar"][r]["vertex"], jr["scales"][s]["most_similar"][r]["vertex"]);
+  EXPECT_EQ(jl["scales"][0]["most_similar"][0]["vertex"], 7);  // itself first
+  EXPECT_TRUE(std::filesystem::exists(dir.file("r.0.05.ply")));
+  EXPECT_TRUE(std::filesystem::exists(dir.file("r.0.25.ply")));
+
+  ASSERT_EQ(runClient("correspond " + a + " " + b + " --points 10 --json", &local), 0) << local;
+  ASSERT_EQ(runClient(srv + "correspond --ids " + std::to_string(ra.id()) + " " + std::to_string(rb.id()) +
+                          " --points 10 --json",
+                      &remote),
+            0)
+      << remote;
+  const auto cl = nlohmann::json::parse(local), cr = nlohmann::json::parse(remote);
+  ASSERT_EQ(cl["matches"].size(), 10u);
+  for (int m = 0; m < 10; ++m) {
+    EXPECT_EQ(cl["matches"][m]["a"], cr["matches"][m]["a"]);
+    EXPECT_EQ(cl["matches"][m]["b"], cr["matches"][m]["b"]);
+    EXPECT_GE(cl["matches"][m]["distance"].get<double>(), 0);
+  }
+
+  ASSERT_EQ(runClient("segment " + a + " --k 5 --json", &local), 0) << local;
+  ASSERT_EQ(runClient(srv + "segment --id " + std::to_string(ra.id()) + " --k 5 --json", &remote), 0) << remote;
+  const auto sl = nlohmann::json::parse(local), sr = nlohmann::json::parse(remote);
+  EXPECT_EQ(sl["labels"], sr["labels"]);
+  EXPECT_EQ(sl["sizes"].size(), 5u);
+
+  // Bad requests: a vertex that is not there, an unknown shape.
+  v1::RegisterRequest bad;
+  bad.set_id(ra.id());
+  bad.set_vertex(1 << 30);
+  v1::RegisterReply rr;
+  auto c1 = ctx();
+  EXPECT_EQ(server.stub().Register(c1.get(), bad, &rr).error_code(), grpc::INVALID_ARGUMENT);
+  bad.set_id(999);
+  bad.set_vertex(0);
+  auto c2 = ctx();
+  EXPECT_EQ(server.stub().Register(c2.get(), bad, &rr).error_code(), grpc::NOT_FOUND);
+  v1::SegmentRequest bad_seg;
+  bad_seg.set_id(ra.id());
+  bad_seg.mutable_fsg()->add_scales(3.0);
+  v1::SegmentReply sg;
+  auto c3 = ctx();
+  EXPECT_EQ(server.stub().Segment(c3.get(), bad_seg, &sg).error_code(), grpc::INVALID_ARGUMENT);
 }
 
 }  // namespace

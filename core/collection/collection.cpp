@@ -402,6 +402,14 @@ VocabularyRecord Collection::train(const TrainParams& params, const CancelFn& ca
   return store_->getVocabulary(rec.id);
 }
 
+FsgShape Collection::fsgOf(int64_t id, const FsgOptions& options, int eigenpairs) {
+  const ShapeRecord r = store_->getShape(id, true);
+  if (eigenpairs < 3 || eigenpairs > 1000)
+    throw Error(ErrorCode::kInvalidArgument, "eigenpairs must be 3..1000");
+  PrepareOptions prepare;  // no decimation: vertex numbers stay those of the file
+  return fsgShape(loadMeshFromBytes(r.mesh, r.format, prepare), options, eigenpairs);
+}
+
 CollectionStats Collection::stats() {
   CollectionStats s;
   s.shapes = store_->countShapes();

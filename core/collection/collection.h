@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "fsg/fsg_apps.h"
 #include "index/index.h"
 #include "retrieval/measures.h"
 #include "retrieval/pipeline.h"
@@ -120,6 +121,9 @@ class Collection {
                          std::map<std::string, double>* seconds = nullptr);
   CollectionStats stats();
   CollectionEvaluation evaluate(const CancelFn& cancelled = {});
+
+  // A stored shape's mesh read back (as ingested) with its FSG descriptor.
+  FsgShape fsgOf(int64_t id, const FsgOptions& options, int eigenpairs);
 
   // Writes the index file for the current state (also done after training and on close).
   void saveIndex();

@@ -4,8 +4,39 @@
 
 #include "bof/kmeans.h"
 #include "util/error.h"
+#include "util/timer.h"
 
 namespace shape {
+
+FsgShape fsgShape(PreparedMesh mesh, const FsgOptions& options, int eigenpairs) {
+  FsgShape s;
+  s.mesh = std::move(mesh);
+  Stopwatch w;
+  EigenOptions e;
+  e.k = eigenpairs;
+  s.basis = computeEigenbasis(s.mesh.mesh, e);
+  s.seconds["spectrum"] = w.lap();
+  s.descriptor = fsgDescriptor(s.basis, options);
+  s.seconds["descriptor"] = w.lap();
+  s.input_of.assign(s.mesh.mesh.numVertices(), -1);
+  for (size_t in = 0; in < s.mesh.vertex_map.size(); ++in) {
+    const int p = s.mesh.vertex_map[in];
+    if (p >= 0 && s.input_of[p] < 0) s.input_of[p] = static_cast<int>(in);
+  }
+  return s;
+}
+
+int FsgShape::preparedVertex(int input_vertex) const {
+  if (input_vertex < 0 || input_vertex >= static_cast<int>(mesh.vertex_map.size()))
+    throw Error(ErrorCode::kInvalidArgument,
+                "vertex " + std::to_string(input_vertex) + " is not in the mesh (0.." +
+                    std::to_string(static_cast<int>(mesh.vertex_map.size()) - 1) + ")");
+  const int p = mesh.vertex_map[input_vertex];
+  if (p < 0)
+    throw Error(ErrorCode::kInvalidArgument, "vertex " + std::to_string(input_vertex) +
+                                                 " was removed by repair (unreferenced); pick another");
+  return p;
+}
 
 Eigen::MatrixXd registrationDistances(const Eigen::MatrixXd& descriptor, const Eigenbasis& basis,
                                       const FsgOptions& options, int v) {

@@ -3,11 +3,31 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <map>
+#include <string>
 #include <vector>
 
 #include "fsg/fsg_descriptor.h"
+#include "mesh/prepare_mesh.h"
 
 namespace shape {
+
+// A prepared mesh with its eigenbasis and FSG descriptor, and the way back to the input
+// file's vertex numbering.
+struct FsgShape {
+  PreparedMesh mesh;
+  Eigenbasis basis;
+  Eigen::MatrixXd descriptor;
+  std::vector<int> input_of;  // prepared vertex -> an input vertex
+  std::map<std::string, double> seconds;  // spectrum, descriptor
+
+  // The prepared vertex of an input vertex; Error(kInvalidArgument) when it is out of
+  // range or was removed by repair.
+  int preparedVertex(int input_vertex) const;
+};
+
+// Eigenbasis (k = eigenpairs, capped at #V - 1) and descriptor of a prepared mesh.
+FsgShape fsgShape(PreparedMesh mesh, const FsgOptions& options, int eigenpairs = 100);
 
 // #V by #scales: the Euclidean descriptor distance of every vertex to vertex v at each scale.
 Eigen::MatrixXd registrationDistances(const Eigen::MatrixXd& descriptor, const Eigenbasis& basis,

@@ -1,0 +1,213 @@
+#include "fsg_commands.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <iomanip>
+#include <nlohmann/json.hpp>
+#include <numeric>
+#include <ostream>
+#include <sstream>
+
+#include "mesh/prepare_mesh.h"
+#include "mesh/write_mesh.h"
+#include "spectral/eigenbasis.h"
+#include "util/error.h"
+#include "util/timer.h"
+
+namespace shape {
+namespace {
+
+using Colors = Eigen::Matrix<unsigned char, Eigen::Dynamic, 3>;
+
+using Loaded = FsgShape;
+
+Loaded load(const std::string& path, const FsgArgs& args) {
+  Stopwatch w;
+  PreparedMesh pm = loadMesh(path);
+  const double read = w.lap();
+  Loaded l = fsgShape(std::move(pm), args.fsg, args.eigenpairs);
+  l.seconds["read"] = read;
+  return l;
+}
+
+int preparedVertex(const Loaded& l, int input_vertex, const std::string& path) {
+  try {
+    return l.preparedVertex(input_vertex);
+  } catch (const Error& e) {
+    throw Error(e.code(), path + ": " + e.what());
+  }
+}
+
+// Blue (0) to red (1).
+Colors heat(const Eigen::VectorXd& d) {
+  const double hi = std::max(d.maxCoeff(), 1e-300);
+  Colors c(d.size(), 3);
+  for (Eigen::Index v = 0; v < d.size(); ++v) {
+    const double t = std::clamp(d[v] / hi, 0.0, 1.0);
+    c(v, 0) = static_cast<unsigned char>(255 * t);
+    c(v, 1) = static_cast<unsigned char>(60 * (1 - std::abs(2 * t - 1)));
+    c(v, 2) = static_cast<unsigned char>(255 * (1 - t));
+  }
+  return c;
+}
+
+Eigen::Matrix<unsigned char, 1, 3> paletteColor(int i) {
+  static const unsigned char p[12][3] = {{228, 26, 28},  {55, 126, 184}, {77, 175, 74},
+                                         {152, 78, 163}, {255, 127, 0},  {255, 255, 51},
+                                         {166, 86, 40},  {247, 129, 191}, {153, 153, 153},
+                                         {27, 158, 119}, {217, 95, 2},   {117, 112, 179}};
+  const int k = ((i % 12) + 12) % 12;
+  return {p[k][0], p[k][1], p[k][2]};
+}
+
+std::string withSuffix(const std::string& path, const std::string& suffix) {
+  const std::filesystem::path p(path);
+  const std::string ext = p.has_extension() ? p.extension().string() : ".ply";
+  return (p.parent_path() / (p.stem().string() + suffix + ext)).string();
+}
+
+std::string scaleName(double s) {
+  std::ostringstream o;
+  o << s;
+  return o.str();
+}
+
+int fail(std::ostream& err, const Error& e) {
+  err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";
+  return 1;
+}
+
+}  // namespace
+
+int runRegister(const std::string& mesh, int vertex, int top, const FsgArgs& args,
+                std::ostream& out, std::ostream& err) {
+  try {
+    const Loaded l = load(mesh, args);
+    const int v = preparedVertex(l, vertex, mesh);
+    const Eigen::MatrixXd D = registrationDistances(l.descriptor, l.basis, args.fsg, v);
+    const int S = static_cast<int>(args.fsg.scales.size());
+    std::vector<std::string> written;
+    if (!args.out.empty())
+      for (int s = 0; s < S; ++s) {
+        const std::string path =
+            S == 1 ? args.out : withSuffix(args.out, "." + scaleName(args.fsg.scales[s]));
+        const Colors c = heat(D.col(s));
+        writeMesh(path, l.mesh.mesh, &c);
+        written.push_back(path);
+      }
+    nlohmann::json j = {{"mesh", mesh}, {"vertex", vertex}, {"vertices", l.mesh.mesh.numVertices()}};
+    for (int s = 0; s < S; ++s) {
+      std::vector<int> order(D.rows());
+      std::iota(order.begin(), order.end(), 0);
+      std::sort(order.begin(), order.end(), [&](int a, int b) {
+        return D(a, s) < D(b, s) || (D(a, s) == D(b, s) && a < b);
+      });
+      nlohmann::json list = nlohmann::json::array();
+      for (int r = 0; r < std::min<int>(top, static_cast<int>(order.size())); ++r)
+        list.push_back({{"vertex", l.input_of[order[r]]}, {"distance", D(order[r], s)}});
+      j["scales"].push_back({{"scale", args.fsg.scales[s]}, {"most_similar", list}});
+    }
+    j["written"] = written;
+    j["seconds"] = l.seconds;
+    if (args.json) {
+      out << j.dump(2) << "\n";
+      return 0;
+    }
+    out << mesh << ": " << l.mesh.mesh.numVertices() << " vertices; descriptor distance to vertex "
+        << vertex << "\n";
+    for (const auto& sc : j["scales"]) {
+      out << "scale " << sc["scale"].get<double>() << ", most similar:";
+      for (const auto& m : sc["most_similar"])
+        out << " " << m["vertex"].get<int>() << " (" << std::setprecision(3)
+            << m["distance"].get<double>() << ")";
+      out << "\n";
+    }
+    for (const auto& w : written) out << "wrote " << w << "\n";
+    return 0;
+  } catch (const Error& e) {
+    return fail(err, e);
+  }
+}
+
+int runCorrespond(const std::string& mesh_a, const std::string& mesh_b, int points,
+                  const FsgArgs& args, std::ostream& out, std::ostream& err) {
+  try {
+    const Loaded a = load(mesh_a, args), b = load(mesh_b, args);
+    const std::vector<int> chosen = farthestPoints(a.mesh.mesh.V, points);
+    const std::vector<PointMatch> matches = correspond(a.descriptor, b.descriptor, chosen);
+    std::vector<std::string> written;
+    if (!args.out.empty()) {
+      // A: each vertex takes the colour of its nearest chosen point; B: of the nearest
+      // vertex that a chosen point was matched to, so matching regions share a colour.
+      auto colour = [&](const Mesh& m, const std::vector<int>& centres) {
+        Colors c(m.numVertices(), 3);
+        for (int v = 0; v < m.numVertices(); ++v) {
+          int best = 0;
+          double bd = 1e300;
+          for (size_t k = 0; k < centres.size(); ++k) {
+            const double d = (m.V.row(v) - m.V.row(centres[k])).squaredNorm();
+            if (d < bd) bd = d, best = static_cast<int>(k);
+          }
+          c.row(v) = paletteColor(best);
+        }
+        return c;
+      };
+      std::vector<int> bs;
+      for (const auto& m : matches) bs.push_back(m.b);
+      const Colors ca = colour(a.mesh.mesh, chosen), cb = colour(b.mesh.mesh, bs);
+      written = {args.out + ".a.ply", args.out + ".b.ply"};
+      writeMesh(written[0], a.mesh.mesh, &ca);
+      writeMesh(written[1], b.mesh.mesh, &cb);
+    }
+    nlohmann::json j = {{"a", mesh_a}, {"b", mesh_b}, {"matches", nlohmann::json::array()}};
+    for (const auto& m : matches)
+      j["matches"].push_back(
+          {{"a", a.input_of[m.a]}, {"b", b.input_of[m.b]}, {"distance", m.distance}});
+    j["written"] = written;
+    if (args.json) {
+      out << j.dump(2) << "\n";
+      return 0;
+    }
+    out << matches.size() << " points of " << mesh_a << " matched on " << mesh_b << "\n";
+    for (const auto& m : j["matches"])
+      out << "  " << m["a"].get<int>() << " -> " << m["b"].get<int>() << "  (" << std::setprecision(4)
+          << m["distance"].get<double>() << ")\n";
+    for (const auto& w : written) out << "wrote " << w << "\n";
+    return 0;
+  } catch (const Error& e) {
+    return fail(err, e);
+  }
+}
+
+int runSegment(const std::string& mesh, const SegmentOptions& so, const FsgArgs& args,
+               std::ostream& out, std::ostream& err) {
+  try {
+    const Loaded l = load(mesh, args);
+    const Eigen::VectorXi labels = segment(l.descriptor, l.mesh.mesh.V, so);
+    if (!args.out.empty()) {
+      Colors c(labels.size(), 3);
+      for (Eigen::Index v = 0; v < labels.size(); ++v) c.row(v) = paletteColor(labels[v]);
+      writeMesh(args.out, l.mesh.mesh, &c);
+    }
+    // Labels in the input's vertex order (-1 for vertices repair removed).
+    std::vector<int> by_input(l.mesh.vertex_map.size(), -1);
+    for (size_t in = 0; in < by_input.size(); ++in)
+      if (l.mesh.vertex_map[in] >= 0) by_input[in] = labels[l.mesh.vertex_map[in]];
+    std::vector<int> sizes(so.k, 0);
+    for (Eigen::Index v = 0; v < labels.size(); ++v) ++sizes[labels[v]];
+    if (args.json) {
+      out << nlohmann::json{{"mesh", mesh}, {"k", so.k}, {"labels", by_input}, {"sizes", sizes}}.dump()
+          << "\n";
+      return 0;
+    }
+    out << mesh << ": " << so.k << " segments of sizes";
+    for (int s : sizes) out << " " << s;
+    out << "\n";
+    if (!args.out.empty()) out << "wrote " << args.out << "\n";
+    return 0;
+  } catch (const Error& e) {
+    return fail(err, e);
+  }
+}
+
+}  // namespace shape

@@ -1,0 +1,35 @@
+// `shape-client register | correspond | segment`: the feature structural graph descriptor's
+// uses on mesh files, in-process. Vertex indices in and out are those of the input files.
+#pragma once
+
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+#include "fsg/fsg_apps.h"
+
+namespace shape {
+
+struct FsgArgs {
+  FsgOptions fsg;          // scales etc.
+  int eigenpairs = 100;    // k of the eigenbasis (capped at #V - 1)
+  bool json = false;
+  std::string out;         // PLY output (see each command)
+};
+
+// Every vertex's descriptor distance to `vertex` at each scale; --json lists the `top` most
+// similar per scale; --out writes FILE.ply (one scale) or FILE.<scale>.ply (several),
+// coloured blue (near) to red (far).
+int runRegister(const std::string& mesh, int vertex, int top, const FsgArgs& args,
+                std::ostream& out, std::ostream& err);
+
+// `points` farthest-point samples of A, each matched to the vertex of B with the nearest
+// descriptor; --out PREFIX writes PREFIX.a.ply and PREFIX.b.ply with matching colours.
+int runCorrespond(const std::string& mesh_a, const std::string& mesh_b, int points,
+                  const FsgArgs& args, std::ostream& out, std::ostream& err);
+
+// k-means segments of [descriptor | coordinates]; --out writes a coloured PLY.
+int runSegment(const std::string& mesh, const SegmentOptions& segment, const FsgArgs& args,
+               std::ostream& out, std::ostream& err);
+
+}  // namespace shape
