@@ -8,6 +8,9 @@
 #include <random>
 
 #include "util/error.h"
+#include "util/timer.h"
+#include <cstdio>
+#include <cstdlib>
 
 namespace shape {
 namespace {
@@ -30,6 +33,81 @@ void applyT(const LDLT& ldlt, const Eigen::VectorXd& sqrtM, const Eigen::MatrixX
   for (int c = 0; c < cols; ++c) {
     const Eigen::VectorXd y = ldlt.solve(sqrtM.cwiseProduct(X.col(c)));
     W.col(c) = sqrtM.cwiseProduct(y);
+  }
+}
+
+// Gram-Schmidt against the first p columns of Q without a general matrix product: Eigen's
+// GEMM packs the whole n x p basis for every thin (n x b) product, which was half of the
+// solve time. Here rows are split in chunks that stay in cache and each column of Q is
+// read once per pass; both passes run on every core.
+constexpr int kRowChunk = 1024;
+
+// h = Q(:, 0:p)ᵀ W.
+void projectionCoefficients(const Eigen::MatrixXd& Q, int p, const Eigen::MatrixXd& W,
+                            Eigen::MatrixXd& h) {
+  const int n = static_cast<int>(W.rows()), b = static_cast<int>(W.cols());
+  const int chunks = (n + kRowChunk - 1) / kRowChunk;
+  h = Eigen::MatrixXd::Zero(p, b);
+#pragma omp parallel
+  {
+    Eigen::MatrixXd local = Eigen::MatrixXd::Zero(p, b);
+#pragma omp for schedule(static) nowait
+    for (int c = 0; c < chunks; ++c) {
+      const int r0 = c * kRowChunk, len = std::min(kRowChunk, n - r0);
+      const auto Wc = W.middleRows(r0, len);
+      for (int j = 0; j < p; ++j) {
+        const auto q = Q.col(j).segment(r0, len);
+        for (int col = 0; col < b; ++col) local(j, col) += q.dot(Wc.col(col));
+      }
+    }
+#pragma omp critical
+    h += local;
+  }
+}
+
+// W -= Q(:, 0:p) h.
+void subtractProjection(const Eigen::MatrixXd& Q, int p, const Eigen::MatrixXd& h,
+                        Eigen::MatrixXd& W) {
+  const int n = static_cast<int>(W.rows()), b = static_cast<int>(W.cols());
+  const int chunks = (n + kRowChunk - 1) / kRowChunk;
+#pragma omp parallel for schedule(static)
+  for (int c = 0; c < chunks; ++c) {
+    const int r0 = c * kRowChunk, len = std::min(kRowChunk, n - r0);
+    auto Wc = W.middleRows(r0, len);
+    for (int j = 0; j < p; ++j) {
+      const auto q = Q.col(j).segment(r0, len);
+      for (int col = 0; col < b; ++col) Wc.col(col) -= h(j, col) * q;
+    }
+  }
+}
+
+// W -= Q(:, 0:p) h, and h_next = Q(:, 0:p)ᵀ W of the result, in one sweep over Q: each row
+// chunk of Q is still in cache for the second product (three passes over Q for classical
+// Gram-Schmidt twice instead of four).
+void subtractAndProject(const Eigen::MatrixXd& Q, int p, const Eigen::MatrixXd& h,
+                        Eigen::MatrixXd& W, Eigen::MatrixXd& h_next) {
+  const int n = static_cast<int>(W.rows()), b = static_cast<int>(W.cols());
+  constexpr int kSmallChunk = 128;  // 128 rows x 500 columns of Q: 0.5 MB, in L2
+  const int chunks = (n + kSmallChunk - 1) / kSmallChunk;
+  h_next = Eigen::MatrixXd::Zero(p, b);
+#pragma omp parallel
+  {
+    Eigen::MatrixXd local = Eigen::MatrixXd::Zero(p, b);
+#pragma omp for schedule(static) nowait
+    for (int c = 0; c < chunks; ++c) {
+      const int r0 = c * kSmallChunk, len = std::min(kSmallChunk, n - r0);
+      auto Wc = W.middleRows(r0, len);
+      for (int j = 0; j < p; ++j) {
+        const auto q = Q.col(j).segment(r0, len);
+        for (int col = 0; col < b; ++col) Wc.col(col) -= h(j, col) * q;
+      }
+      for (int j = 0; j < p; ++j) {
+        const auto q = Q.col(j).segment(r0, len);
+        for (int col = 0; col < b; ++col) local(j, col) += q.dot(Wc.col(col));
+      }
+    }
+#pragma omp critical
+    h_next += local;
   }
 }
 
@@ -78,22 +156,33 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
   // Rayleigh-Ritz costs O(p³): check from p = k + 2b on, then every ~8 % of growth.
   int next_check = k + 2 * b;
   int p = b;  // current basis size
+  double t_apply = 0, t_gs = 0, t_qr = 0, t_rr = 0;
+  Stopwatch sw;
   for (int j = 0;; ++j) {
+    sw.lap();
     applyT(ldlt, sqrtM, Q.middleCols(j * b, b), W);
+    t_apply += sw.lap();
     res.solves += b;
-    // Block classical Gram-Schmidt, twice.
-    h = Q.leftCols(p).transpose() * W;
-    W.noalias() -= Q.leftCols(p) * h;
-    Eigen::MatrixXd h2 = Q.leftCols(p).transpose() * W;
-    W.noalias() -= Q.leftCols(p) * h2;
+    // Block classical Gram-Schmidt; a second pass only when the first removed most of W
+    // (Kahan-Parlett: "twice is enough", and once is enough when little cancelled).
+    // In shift-invert Lanczos the first pass nearly always cancels most of W, so the second
+    // runs every step, fused with the first pass's subtraction.
+    Eigen::MatrixXd h2;
+    projectionCoefficients(Q, p, W, h);
+    subtractAndProject(Q, p, h, W, h2);
+    subtractProjection(Q, p, h2, W);
     h += h2;
+    ++res.second_passes;
     H.block(0, j * b, p, b) = h;
+    t_gs += sw.lap();
     thinQR(W, Qn, R1);
     // Columns of W that were (nearly) in span(Q) leave arbitrary directions in Qn: project
     // them out once more and renormalise; R2 R1 is then the exact coupling block.
     const double rmin = R1.diagonal().cwiseAbs().minCoeff();
     if (rmin < 1e-8 * std::max(1.0, h.cwiseAbs().maxCoeff())) {
-      Qn.noalias() -= Q.leftCols(p) * (Q.leftCols(p).transpose() * Qn);
+      Eigen::MatrixXd hq;
+      projectionCoefficients(Q, p, Qn, hq);
+      subtractProjection(Q, p, hq, Qn);
       Eigen::MatrixXd Qn2;
       thinQR(Qn, Qn2, R2);
       Qn = Qn2;
@@ -101,6 +190,7 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
     }
     Q.middleCols(p, b) = Qn;
     H.block(p, j * b, b, b) = R1;
+    t_qr += sw.lap();
 
     const bool last = p + b > pmax;
     if (p >= next_check || last) {
@@ -117,6 +207,7 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
         worst = std::max(worst, r / std::abs(theta[i]));
         if (r > options.tolerance * std::abs(theta[i])) ok = false;
       }
+      t_rr += sw.lap();
       if (ok || last) {
         res.converged = ok;
         if (!ok)
@@ -128,12 +219,17 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
     p += b;
   }
 
+  if (std::getenv("SHAPE_LANCZOS_PROFILE"))
+    std::fprintf(stderr, "lanczos n=%d p=%d apply %.3f gs %.3f qr %.3f rr %.3f second %d\n", n, p,
+                 t_apply, t_gs, t_qr, t_rr, res.second_passes);
+  sw.lap();
   res.basis_size = p;
   res.values.resize(k);
   const Eigen::MatrixXd Psi = Q.leftCols(p) * S.rightCols(k).rowwise().reverse();
   for (int i = 0; i < k; ++i) res.values[i] = options.sigma + 1.0 / theta[p - 1 - i];
   res.vectors = sqrtM.cwiseInverse().asDiagonal() * Psi;
 
+  if (std::getenv("SHAPE_LANCZOS_PROFILE")) std::fprintf(stderr, "ritz vectors %.3f\n", sw.lap());
   if (res.converged && options.check_inertia && k >= 2) {
     // τ in the largest relative gap among the top few values; the number of negative pivots
     // of LDLᵀ(C - τM) is the number of eigenvalues below τ (Sylvester's law of inertia).
@@ -155,6 +251,7 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
       }
     }
   }
+  if (std::getenv("SHAPE_LANCZOS_PROFILE")) std::fprintf(stderr, "inertia %.3f\n", sw.lap());
   return res;
 }
 
