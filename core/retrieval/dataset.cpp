@@ -27,6 +27,34 @@ std::pair<long, std::string> sortKey(const std::string& name) {
 
 }  // namespace
 
+namespace {
+
+struct TsvRow {
+  int line;
+  std::string name, label;
+};
+
+// The rows of a labels.tsv ("name TAB class"; blank lines and # comments skipped).
+std::vector<TsvRow> readTsv(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<TsvRow> rows;
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty() || line[0] == '#') continue;
+    const size_t tab = line.find('\t');
+    if (tab == std::string::npos || tab == 0 || tab + 1 >= line.size())
+      throw Error(ErrorCode::kInvalidArgument, "'" + path + "' line " + std::to_string(line_no) +
+                                                   ": expected '<file name> TAB <class>'");
+    rows.push_back({line_no, line.substr(0, tab), line.substr(tab + 1)});
+  }
+  return rows;
+}
+
+}  // namespace
+
 std::vector<std::pair<std::string, std::string>> readClaFile(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw Error(ErrorCode::kNotFound, "cannot open classification file '" + path + "'");
@@ -96,19 +124,10 @@ Dataset readDataset(const std::string& folder, const std::string& labels_file) {
       pairs.emplace_back(it->second, cls);
     }
   } else {
-    std::ifstream in(label_path);
-    std::string line;
-    int line_no = 0;
-    while (std::getline(in, line)) {
-      ++line_no;
-      if (!line.empty() && line.back() == '\r') line.pop_back();
-      if (line.empty() || line[0] == '#') continue;
-      const size_t tab = line.find('\t');
-      if (tab == std::string::npos || tab == 0 || tab + 1 >= line.size())
-        throw Error(ErrorCode::kInvalidArgument, "'" + label_path.string() + "' line " +
-                                                     std::to_string(line_no) +
-                                                     ": expected '<file name> TAB <class>'");
-      const std::string name = line.substr(0, tab), cls = line.substr(tab + 1);
+    for (const TsvRow& row : readTsv(label_path.string())) {
+      const int line_no = row.line;
+      const std::string& name = row.name;
+      const std::string& cls = row.label;
       if (!files.count(name))
         throw Error(ErrorCode::kNotFound, "'" + label_path.string() + "' line " +
                                               std::to_string(line_no) + " names '" + name +
@@ -154,19 +173,7 @@ std::map<std::string, std::string> readLabelMap(const std::string& path) {
     }
     return out;
   }
-  std::ifstream in(path);
-  std::string line;
-  int line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty() || line[0] == '#') continue;
-    const size_t tab = line.find('\t');
-    if (tab == std::string::npos || tab == 0 || tab + 1 >= line.size())
-      throw Error(ErrorCode::kInvalidArgument, "'" + path + "' line " + std::to_string(line_no) +
-                                                   ": expected '<file name> TAB <class>'");
-    out[line.substr(0, tab)] = line.substr(tab + 1);
-  }
+  for (const TsvRow& row : readTsv(path)) out[row.name] = row.label;
   return out;
 }
 
