@@ -386,6 +386,14 @@ TEST(Service, BadInputGetsTheRightCodeAndChangesNothing) {
   auto c7 = ctx();
   EXPECT_EQ(stub.Query(c7.get(), big, &qr).error_code(), grpc::RESOURCE_EXHAUSTED);
 
+  // A deadline that passes during training: DEADLINE_EXCEEDED, and no vocabulary stored.
+  v1::TrainRequest slow;
+  slow.set_vocabulary_size(64);
+  slow.set_restarts(100);
+  auto c8 = ctx(token, 0.001);
+  EXPECT_EQ(stub.TrainVocabulary(c8.get(), slow, &tr).error_code(), grpc::DEADLINE_EXCEEDED);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // let the handler finish
+
   // Nothing changed and the server still serves.
   const v1::StatsReply after = stats(stub);
   EXPECT_EQ(after.shapes(), before.shapes());
