@@ -43,7 +43,7 @@ void writeObj(const shape::Mesh& m, const std::string& path) {
 int main(int argc, char** argv) {
   int k = 150, repeat = 3, ncv = 0;
   bool spectra = false;
-  int block = 6;
+  int block = 6, slices = 2;
   double tol = 1e-10;
   std::vector<int> sizes = {256, 2025, 10000, 50176};
   for (int i = 1; i < argc; ++i) {
@@ -60,6 +60,7 @@ int main(int argc, char** argv) {
     else if (a == "--ncv") ncv = std::stoi(next());
     else if (a == "--spectra") spectra = true;
     else if (a == "--block") block = std::stoi(next());
+    else if (a == "--slices") slices = std::stoi(next());
     else if (a == "--tol") tol = std::stod(next());
     else if (a == "--sizes") {
       sizes.clear();
@@ -68,7 +69,7 @@ int main(int argc, char** argv) {
       while (std::getline(ss, tok, ',')) sizes.push_back(std::stoi(tok));
     } else {
       std::cerr << "usage: shape-bench-spectral [--k 150] [--sizes 256,2025,10000,50176] "
-                   "[--repeat 3] [--ncv N] [--spectra] [--block B] [--tol T]\n";
+                   "[--repeat 3] [--ncv N] [--spectra] [--block B] [--slices 1|2] [--tol T]\n";
       return a == "--help" || a == "-h" ? 0 : 2;
     }
   }
@@ -95,6 +96,7 @@ int main(int argc, char** argv) {
       eo.k = k;
       eo.ncv = ncv;
       eo.block_size = block;
+      eo.slices = slices;
       eo.tolerance = tol;
       if (spectra) eo.solver = shape::EigenSolver::kSpectra;
       basis = shape::computeEigenbasis(C, M, eo);

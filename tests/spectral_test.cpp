@@ -105,6 +105,29 @@ TEST(Eigenbasis, BlockLanczosSpectraAndDenseAgree) {
   }
 }
 
+TEST(Eigenbasis, TwoSlicesAgreeWithOneSolve) {
+  // 6,300 vertices and k = 120: the sliced solver runs (lower and upper half at once) and
+  // must give the one-solve spectrum, with M-orthonormal vectors across the two slices.
+  const Mesh t = unitArea(torus(1.0, 0.3, 90, 70));
+  const auto C = cotanStiffness(t);
+  const auto M = lumpedMass(t);
+  BlockLanczosOptions o;
+  o.sigma = -0.01;
+  const BlockLanczosResult one = blockLanczosSmallest(C, M, 120, o);
+  const BlockLanczosResult two = blockLanczosSliced(C, M, 120, o);
+  ASSERT_TRUE(one.converged) << one.message;
+  ASSERT_TRUE(two.converged) << two.message;
+  EXPECT_NE(two.basis_size, one.basis_size) << "the sliced path fell back to one solve";
+  for (int l = 0; l < 120; ++l)
+    EXPECT_NEAR(two.values[l], one.values[l], 1e-8 * std::max(1.0, one.values[l])) << l;
+  const Eigen::MatrixXd G = two.vectors.transpose() * M.asDiagonal() * two.vectors;
+  EXPECT_LT((G - Eigen::MatrixXd::Identity(120, 120)).cwiseAbs().maxCoeff(), 1e-8);
+  double worst = 0;
+  for (int l = 0; l < 120; ++l)
+    worst = std::max(worst, (C * two.vectors.col(l) - two.values[l] * M.asDiagonal() * two.vectors.col(l)).norm());
+  EXPECT_LT(worst, 1e-6);
+}
+
 TEST(Eigenbasis, InertiaCountCatchesAMissedEigenvalue) {
   // With block size 1 and a tiny basis the solver cannot see every copy of the torus's
   // repeated eigenvalues; the inertia check must say so rather than return a gap.

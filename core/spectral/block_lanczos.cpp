@@ -5,6 +5,7 @@
 #include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <random>
 
 #include "util/error.h"
@@ -153,6 +154,7 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
 
   Eigen::MatrixXd W, h, Qn, R1, R2, S;
   Eigen::VectorXd theta;
+  std::vector<int> wanted;
   // Rayleigh-Ritz costs O(p³): check from p = k + 2b on, then every ~8 % of growth.
   int next_check = k + 2 * b;
   int p = b;  // current basis size
@@ -197,12 +199,20 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
       next_check = p + std::max(2 * b, p / 12);
       const Eigen::MatrixXd Hp = 0.5 * (H.topLeftCorner(p, p) + H.topLeftCorner(p, p).transpose());
       Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Hp);
-      theta = es.eigenvalues();  // ascending; wanted: the k largest
+      theta = es.eigenvalues();  // ascending
       S = es.eigenvectors();
+      // Wanted: the k largest θ (σ below the spectrum), or the k largest |θ| (the
+      // eigenvalues nearest an interior σ).
+      wanted.resize(p);
+      std::iota(wanted.begin(), wanted.end(), 0);
+      std::sort(wanted.begin(), wanted.end(), [&](int a, int c) {
+        return options.nearest_to_sigma ? std::abs(theta[a]) > std::abs(theta[c]) : theta[a] > theta[c];
+      });
+      wanted.resize(k);
       const Eigen::MatrixXd Bj = H.block(p, j * b, b, b);
       bool ok = true;
       double worst = 0;
-      for (int i = p - k; i < p; ++i) {
+      for (int i : wanted) {
         const double r = (Bj * S.block(p - b, i, b, 1)).norm();
         worst = std::max(worst, r / std::abs(theta[i]));
         if (r > options.tolerance * std::abs(theta[i])) ok = false;
@@ -224,13 +234,19 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
                  t_apply, t_gs, t_qr, t_rr, res.second_passes);
   sw.lap();
   res.basis_size = p;
+  // Ascending eigenvalues λ = σ + 1/θ.
+  std::sort(wanted.begin(), wanted.end(),
+            [&](int a, int c) { return options.sigma + 1.0 / theta[a] < options.sigma + 1.0 / theta[c]; });
+  Eigen::MatrixXd Sw(p, k);
   res.values.resize(k);
-  const Eigen::MatrixXd Psi = Q.leftCols(p) * S.rightCols(k).rowwise().reverse();
-  for (int i = 0; i < k; ++i) res.values[i] = options.sigma + 1.0 / theta[p - 1 - i];
-  res.vectors = sqrtM.cwiseInverse().asDiagonal() * Psi;
+  for (int i = 0; i < k; ++i) {
+    Sw.col(i) = S.col(wanted[i]);
+    res.values[i] = options.sigma + 1.0 / theta[wanted[i]];
+  }
+  res.vectors = sqrtM.cwiseInverse().asDiagonal() * (Q.leftCols(p) * Sw);
 
   if (std::getenv("SHAPE_LANCZOS_PROFILE")) std::fprintf(stderr, "ritz vectors %.3f\n", sw.lap());
-  if (res.converged && options.check_inertia && k >= 2) {
+  if (res.converged && options.check_inertia && !options.nearest_to_sigma && k >= 2) {
     // τ in the largest relative gap among the top few values; the number of negative pivots
     // of LDLᵀ(C - τM) is the number of eigenvalues below τ (Sylvester's law of inertia).
     int cut = k - 1;
@@ -252,6 +268,95 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
     }
   }
   if (std::getenv("SHAPE_LANCZOS_PROFILE")) std::fprintf(stderr, "inertia %.3f\n", sw.lap());
+  return res;
+}
+
+BlockLanczosResult blockLanczosSliced(const Sparse& C, const Eigen::VectorXd& M, int k,
+                                      const BlockLanczosOptions& options) {
+  const int n = static_cast<int>(C.rows());
+  auto single = [&](const char* why) {
+    BlockLanczosResult r = blockLanczosSmallest(C, M, k, options);
+    if (std::getenv("SHAPE_LANCZOS_PROFILE")) std::fprintf(stderr, "sliced: fell back (%s)\n", why);
+    return r;
+  };
+  if (k < 64 || n < 5000) return single("k or n too small to slice");
+  // Two slices solved at once, one per core: the lower half from below the spectrum, the
+  // upper half around a shift guessed by Weyl's law (λ_j ≈ 4π j / area on a surface).
+  const int kA = k / 2 + 8, kB = k - k / 2 + 24;
+  const double area = M.sum();
+  BlockLanczosOptions oA = options, oB = options;
+  oA.check_inertia = oB.check_inertia = false;
+  oB.nearest_to_sigma = true;
+  oB.sigma = 4 * M_PI * (0.5 * (kA + k) - 4) / area;
+  BlockLanczosResult A, B;
+#pragma omp parallel sections num_threads(2)
+  {
+#pragma omp section
+    A = blockLanczosSmallest(C, M, kA, oA);
+#pragma omp section
+    B = blockLanczosSmallest(C, M, kB, oB);
+  }
+  if (!A.converged || !B.converged) return single("a slice did not converge");
+  // The cut τ: the widest relative gap between consecutive values of A that lie inside B's
+  // window, so the two slices share no eigenspace.
+  const double loB = B.values[0];
+  int cut = -1;
+  double best = 0;
+  for (int i = 0; i + 1 < kA; ++i) {
+    if (A.values[i] <= loB) continue;
+    const double gap = (A.values[i + 1] - A.values[i]) / std::max(1e-300, A.values[i + 1]);
+    if (gap > best) best = gap, cut = i;
+  }
+  if (std::getenv("SHAPE_LANCZOS_PROFILE"))
+    std::fprintf(stderr, "sliced: A [%g, %g] B [%g, %g] sigmaB %g\n", A.values[0],
+                 A.values[kA - 1], B.values[0], B.values[kB - 1], oB.sigma);
+  if (cut < 0 || best < 1e-6) return single("the slices do not overlap");
+  const double tau = 0.5 * (A.values[cut] + A.values[cut + 1]);
+  std::vector<std::pair<double, Eigen::VectorXd>> merged;
+  for (int i = 0; i <= cut; ++i) merged.emplace_back(A.values[i], A.vectors.col(i));
+  for (int i = 0; i < B.values.size(); ++i)
+    if (B.values[i] > tau) merged.emplace_back(B.values[i], B.vectors.col(i));
+  if (static_cast<int>(merged.size()) < k + 1) return single("the upper slice stops short of k");
+  // Sylvester's law of inertia at τ and in the widest gap among the last values (a
+  // repeated eigenvalue may straddle index k): exactly cut + 1 and `top` eigenvalues below,
+  // or a slice missed one.
+  int top = k;
+  double widest = 0;
+  for (int i = std::max(cut + 2, k - 12); i <= k; ++i) {
+    const double gap = (merged[i].first - merged[i - 1].first) / std::max(1e-300, merged[i].first);
+    if (gap > widest) widest = gap, top = i;
+  }
+  const double end = 0.5 * (merged[top - 1].first + merged[top].first);
+  int belowTau = -1, belowEnd = -1;
+#pragma omp parallel sections num_threads(2)
+  {
+#pragma omp section
+    {
+      LDLT f(shifted(C, M, tau));
+      if (f.info() == Eigen::Success) belowTau = static_cast<int>((f.vectorD().array() < 0).count());
+    }
+#pragma omp section
+    {
+      LDLT f(shifted(C, M, end));
+      if (f.info() == Eigen::Success) belowEnd = static_cast<int>((f.vectorD().array() < 0).count());
+    }
+  }
+  if (std::getenv("SHAPE_LANCZOS_PROFILE"))
+    std::fprintf(stderr, "sliced: A [%g, %g] B [%g, %g] sigmaB %g cut %d tau %g below %d/%d end %g below %d/%d\n",
+                 A.values[0], A.values[kA - 1], B.values[0], B.values[kB - 1], oB.sigma, cut, tau,
+                 belowTau, cut + 1, end, belowEnd, top);
+  if (belowTau != cut + 1 || belowEnd != top) return single("the inertia count disagrees");
+  BlockLanczosResult res;
+  res.converged = true;
+  res.values.resize(k);
+  res.vectors.resize(n, k);
+  for (int i = 0; i < k; ++i) {
+    res.values[i] = merged[i].first;
+    res.vectors.col(i) = merged[i].second;
+  }
+  res.solves = A.solves + B.solves;
+  res.basis_size = A.basis_size + B.basis_size;
+  res.second_passes = A.second_passes + B.second_passes;
   return res;
 }
 

@@ -26,6 +26,8 @@ struct BlockLanczosOptions {
   int max_basis = 0;          // Krylov basis size cap; 0 = min(n, 4k + 8b)
   bool check_inertia = true;  // verify the count of eigenvalues with a second factorization
   unsigned seed = 42;         // seed of the random start block
+  bool nearest_to_sigma = false;  // the k eigenvalues nearest σ (σ inside the spectrum)
+                                  // instead of the k smallest above it
 };
 
 struct BlockLanczosResult {
@@ -43,5 +45,14 @@ struct BlockLanczosResult {
 BlockLanczosResult blockLanczosSmallest(const Eigen::SparseMatrix<double>& C,
                                         const Eigen::VectorXd& M, int k,
                                         const BlockLanczosOptions& options = {});
+
+// The same k smallest eigenpairs from two slices solved at once on two cores: the lower half
+// from below the spectrum and the upper half nearest a shift placed by Weyl's law, joined at
+// a gap inside their overlap. Two inertia counts verify that no eigenvalue was missed; when
+// anything does not fit (small k, no overlap, a miss) it falls back to
+// blockLanczosSmallest.
+BlockLanczosResult blockLanczosSliced(const Eigen::SparseMatrix<double>& C,
+                                      const Eigen::VectorXd& M, int k,
+                                      const BlockLanczosOptions& options = {});
 
 }  // namespace shape

@@ -115,7 +115,8 @@ Eigenbasis computeEigenbasis(const Eigen::SparseMatrix<double>& C, const Eigen::
     bo.block_size = options.block_size;
     bo.sigma = sigma;
     bo.tolerance = 10 * options.tolerance;
-    BlockLanczosResult r = blockLanczosSmallest(C, M, k, bo);
+    BlockLanczosResult r = options.slices >= 2 ? blockLanczosSliced(C, M, k, bo)
+                                               : blockLanczosSmallest(C, M, k, bo);
     if (!r.converged) {  // one retry with a wider block and a larger basis
       bo.block_size *= 2;
       bo.max_basis = std::min(n - bo.block_size, 6 * k + 8 * bo.block_size);
