@@ -272,80 +272,84 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
 }
 
 BlockLanczosResult blockLanczosSliced(const Sparse& C, const Eigen::VectorXd& M, int k,
-                                      const BlockLanczosOptions& options) {
+                                      const BlockLanczosOptions& options, int slices) {
   const int n = static_cast<int>(C.rows());
+  const bool profile = std::getenv("SHAPE_LANCZOS_PROFILE") != nullptr;
   auto single = [&](const char* why) {
     BlockLanczosResult r = blockLanczosSmallest(C, M, k, options);
-    if (std::getenv("SHAPE_LANCZOS_PROFILE")) std::fprintf(stderr, "sliced: fell back (%s)\n", why);
+    if (profile) std::fprintf(stderr, "sliced: fell back (%s)\n", why);
     return r;
   };
-  if (k < 64 || n < 5000) return single("k or n too small to slice");
-  // Two slices solved at once, one per core: the lower half from below the spectrum, the
-  // upper half around a shift guessed by Weyl's law (λ_j ≈ 4π j / area on a surface).
-  const int kA = k / 2 + 8, kB = k - k / 2 + 24;
-  const double area = M.sum();
-  BlockLanczosOptions oA = options, oB = options;
-  oA.check_inertia = oB.check_inertia = false;
-  oB.nearest_to_sigma = true;
-  oB.sigma = 4 * M_PI * (0.5 * (kA + k) - 4) / area;
-  BlockLanczosResult A, B;
-#pragma omp parallel sections num_threads(2)
-  {
-#pragma omp section
-    A = blockLanczosSmallest(C, M, kA, oA);
-#pragma omp section
-    B = blockLanczosSmallest(C, M, kB, oB);
+  slices = std::min(slices, k / 32);
+  if (slices < 2 || n < 5000) return single("k or n too small to slice");
+  // Slice 0 from below the spectrum; slice s >= 1 nearest a shift at the middle of its
+  // share, placed by Weyl's law (λ_j ≈ 4π j / area on a surface), with margins for overlap.
+  const double area = M.sum(), share = static_cast<double>(k) / slices;
+  std::vector<BlockLanczosOptions> opts(slices, options);
+  std::vector<int> want(slices);
+  for (int i = 0; i < slices; ++i) {
+    opts[i].check_inertia = false;
+    if (i == 0) {
+      want[i] = static_cast<int>(std::ceil(share)) + 8;
+    } else {
+      want[i] = static_cast<int>(std::ceil(share)) + std::max(12, 48 / slices);
+      opts[i].nearest_to_sigma = true;
+      opts[i].sigma = 4 * M_PI * (share * (i + 0.5) - 4) / area;
+    }
   }
-  if (!A.converged || !B.converged) return single("a slice did not converge");
-  // The cut τ: the widest relative gap between consecutive values of A that lie inside B's
-  // window, so the two slices share no eigenspace.
-  const double loB = B.values[0];
-  int cut = -1;
-  double best = 0;
-  for (int i = 0; i + 1 < kA; ++i) {
-    if (A.values[i] <= loB) continue;
-    const double gap = (A.values[i + 1] - A.values[i]) / std::max(1e-300, A.values[i + 1]);
-    if (gap > best) best = gap, cut = i;
-  }
-  if (std::getenv("SHAPE_LANCZOS_PROFILE"))
-    std::fprintf(stderr, "sliced: A [%g, %g] B [%g, %g] sigmaB %g\n", A.values[0],
-                 A.values[kA - 1], B.values[0], B.values[kB - 1], oB.sigma);
-  if (cut < 0 || best < 1e-6) return single("the slices do not overlap");
-  const double tau = 0.5 * (A.values[cut] + A.values[cut + 1]);
+  std::vector<BlockLanczosResult> part(slices);
+#pragma omp parallel for num_threads(2) schedule(dynamic, 1)
+  for (int i = 0; i < slices; ++i) part[i] = blockLanczosSmallest(C, M, want[i], opts[i]);
+  for (int i = 0; i < slices; ++i)
+    if (!part[i].converged) return single("a slice did not converge");
+
+  // Join slice by slice at the widest relative gap of the list so far inside the next
+  // slice's window, so neighbouring slices share no eigenspace.
   std::vector<std::pair<double, Eigen::VectorXd>> merged;
-  for (int i = 0; i <= cut; ++i) merged.emplace_back(A.values[i], A.vectors.col(i));
-  for (int i = 0; i < B.values.size(); ++i)
-    if (B.values[i] > tau) merged.emplace_back(B.values[i], B.vectors.col(i));
-  if (static_cast<int>(merged.size()) < k + 1) return single("the upper slice stops short of k");
-  // Sylvester's law of inertia at τ and in the widest gap among the last values (a
-  // repeated eigenvalue may straddle index k): exactly cut + 1 and `top` eigenvalues below,
-  // or a slice missed one.
+  for (int i = 0; i < want[0]; ++i) merged.emplace_back(part[0].values[i], part[0].vectors.col(i));
+  std::vector<std::pair<double, int>> checks;  // (τ, eigenvalues expected below τ)
+  for (int sl = 1; sl < slices; ++sl) {
+    const double lo = part[sl].values[0];
+    int cut = -1;
+    double best = 0;
+    for (int i = 0; i + 1 < static_cast<int>(merged.size()); ++i) {
+      if (merged[i].first <= lo) continue;
+      const double gap = (merged[i + 1].first - merged[i].first) / std::max(1e-300, merged[i + 1].first);
+      if (gap > best) best = gap, cut = i;
+    }
+    if (profile)
+      std::fprintf(stderr, "sliced: slice %d [%g, %g] sigma %g joins at %d\n", sl, lo,
+                   part[sl].values[want[sl] - 1], opts[sl].sigma, cut);
+    if (cut < 0 || best < 1e-6) return single("neighbouring slices do not overlap");
+    const double tau = 0.5 * (merged[cut].first + merged[cut + 1].first);
+    merged.resize(cut + 1);
+    checks.push_back({tau, cut + 1});
+    for (int i = 0; i < want[sl]; ++i)
+      if (part[sl].values[i] > tau) merged.emplace_back(part[sl].values[i], part[sl].vectors.col(i));
+  }
+  if (static_cast<int>(merged.size()) < k + 1) return single("the top slice stops short of k");
+  // Sylvester's law of inertia at every join and in the widest gap among the last values (a
+  // repeated eigenvalue may straddle index k): exactly the expected counts below, or a slice
+  // missed an eigenvalue.
   int top = k;
   double widest = 0;
-  for (int i = std::max(cut + 2, k - 12); i <= k; ++i) {
+  for (int i = std::max(checks.back().second + 1, k - 12); i <= k; ++i) {
     const double gap = (merged[i].first - merged[i - 1].first) / std::max(1e-300, merged[i].first);
     if (gap > widest) widest = gap, top = i;
   }
-  const double end = 0.5 * (merged[top - 1].first + merged[top].first);
-  int belowTau = -1, belowEnd = -1;
-#pragma omp parallel sections num_threads(2)
-  {
-#pragma omp section
-    {
-      LDLT f(shifted(C, M, tau));
-      if (f.info() == Eigen::Success) belowTau = static_cast<int>((f.vectorD().array() < 0).count());
-    }
-#pragma omp section
-    {
-      LDLT f(shifted(C, M, end));
-      if (f.info() == Eigen::Success) belowEnd = static_cast<int>((f.vectorD().array() < 0).count());
-    }
+  checks.push_back({0.5 * (merged[top - 1].first + merged[top].first), top});
+  std::vector<int> below(checks.size(), -1);
+#pragma omp parallel for num_threads(2) schedule(dynamic, 1)
+  for (int c = 0; c < static_cast<int>(checks.size()); ++c) {
+    LDLT f(shifted(C, M, checks[c].first));
+    if (f.info() == Eigen::Success) below[c] = static_cast<int>((f.vectorD().array() < 0).count());
   }
-  if (std::getenv("SHAPE_LANCZOS_PROFILE"))
-    std::fprintf(stderr, "sliced: A [%g, %g] B [%g, %g] sigmaB %g cut %d tau %g below %d/%d end %g below %d/%d\n",
-                 A.values[0], A.values[kA - 1], B.values[0], B.values[kB - 1], oB.sigma, cut, tau,
-                 belowTau, cut + 1, end, belowEnd, top);
-  if (belowTau != cut + 1 || belowEnd != top) return single("the inertia count disagrees");
+  for (size_t c = 0; c < checks.size(); ++c) {
+    if (profile)
+      std::fprintf(stderr, "sliced: inertia at %g: %d below, expected %d\n", checks[c].first,
+                   below[c], checks[c].second);
+    if (below[c] != checks[c].second) return single("the inertia count disagrees");
+  }
   BlockLanczosResult res;
   res.converged = true;
   res.values.resize(k);
@@ -354,9 +358,11 @@ BlockLanczosResult blockLanczosSliced(const Sparse& C, const Eigen::VectorXd& M,
     res.values[i] = merged[i].first;
     res.vectors.col(i) = merged[i].second;
   }
-  res.solves = A.solves + B.solves;
-  res.basis_size = A.basis_size + B.basis_size;
-  res.second_passes = A.second_passes + B.second_passes;
+  for (const auto& r : part) {
+    res.solves += r.solves;
+    res.basis_size += r.basis_size;
+    res.second_passes += r.second_passes;
+  }
   return res;
 }
 

@@ -46,13 +46,13 @@ BlockLanczosResult blockLanczosSmallest(const Eigen::SparseMatrix<double>& C,
                                         const Eigen::VectorXd& M, int k,
                                         const BlockLanczosOptions& options = {});
 
-// The same k smallest eigenpairs from two slices solved at once on two cores: the lower half
-// from below the spectrum and the upper half nearest a shift placed by Weyl's law, joined at
-// a gap inside their overlap. Two inertia counts verify that no eigenvalue was missed; when
-// anything does not fit (small k, no overlap, a miss) it falls back to
-// blockLanczosSmallest.
+// The same k smallest eigenpairs from `slices` slices of the spectrum, two solved at a time
+// (one per core): the lowest from below the spectrum, each other one nearest a shift placed
+// by Weyl's law, neighbours joined at a gap inside their overlap. Inertia counts at every
+// join and at the top verify that no eigenvalue was missed; when anything does not fit
+// (small k or n, no overlap, a miss) it falls back to blockLanczosSmallest.
 BlockLanczosResult blockLanczosSliced(const Eigen::SparseMatrix<double>& C,
                                       const Eigen::VectorXd& M, int k,
-                                      const BlockLanczosOptions& options = {});
+                                      const BlockLanczosOptions& options = {}, int slices = 2);
 
 }  // namespace shape

@@ -115,7 +115,7 @@ Eigenbasis computeEigenbasis(const Eigen::SparseMatrix<double>& C, const Eigen::
     bo.block_size = options.block_size;
     bo.sigma = sigma;
     bo.tolerance = 10 * options.tolerance;
-    BlockLanczosResult r = options.slices >= 2 ? blockLanczosSliced(C, M, k, bo)
+    BlockLanczosResult r = options.slices >= 2 ? blockLanczosSliced(C, M, k, bo, options.slices)
                                                : blockLanczosSmallest(C, M, k, bo);
     if (!r.converged) {  // one retry with a wider block and a larger basis
       bo.block_size *= 2;

@@ -21,8 +21,8 @@ struct EigenOptions {
   double shift = -0.01;        // shift-invert σ, for a unit-area mesh (scaled by 1/area)
   EigenSolver solver = EigenSolver::kBlockLanczos;
   int block_size = 6;          // block Lanczos block size (largest safe multiplicity)
-  int slices = 2;              // block Lanczos: 2 = lower and upper half of the spectrum at
-                               // once on two cores (verified by inertia counts), 1 = one solve
+  int slices = 2;              // block Lanczos: >= 2 = that many slices of the spectrum, two
+                               // at once on two cores (verified by inertia counts); 1 = one solve
   int ncv = 0;                 // Spectra's Krylov subspace size; 0 = max(2k+1, k+40)
   int max_restarts = 1000;     // Spectra's restarts before giving up
   double tolerance = 1e-10;    // Spectra: relative Ritz-value tolerance; block Lanczos:
