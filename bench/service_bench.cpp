@@ -24,19 +24,13 @@
 #include "collection/collection.h"
 #include "retrieval/dataset.h"
 #include "service.h"
+#include "util/file.h"
 #include "util/timer.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 using shape::v1::ShapeRetrieval;
-
-std::string readFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 struct Served {
   std::unique_ptr<shape::Collection> collection;
@@ -151,7 +145,7 @@ int main(int argc, char** argv) {
     fs::create_directories(dir);
     const std::string db = (dir / "bench.db").string();
     std::vector<std::string> meshes;
-    for (const auto& item : ds.items) meshes.push_back(readFile(item.path));
+    for (const auto& item : ds.items) meshes.push_back(shape::readFileBytes(item.path, "mesh file"));
     std::vector<int64_t> ids(ds.items.size());
     std::printf("machine: %u hardware threads\n", std::thread::hardware_concurrency());
     {

@@ -22,6 +22,7 @@
 #include "retrieval/dataset.h"
 #include "shape_retrieval.grpc.pb.h"
 #include "util/error.h"
+#include "util/file.h"
 
 namespace shape {
 namespace {
@@ -61,11 +62,7 @@ int fail(std::ostream& err, const grpc::Status& s, const std::string& what = "")
 }
 
 std::string readFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(ErrorCode::kNotFound, "cannot open '" + path + "'");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
+  return readFileBytes(path, "file", ErrorCode::kNotFound);
 }
 
 class Client {

@@ -1,7 +1,7 @@
 # One library per layer; each depends only on the layers below it:
 # util -> mesh -> spectral -> descriptors -> bof -> fsg -> retrieval -> store, index -> collection.
 
-add_library(shape_util util/error.cpp)
+add_library(shape_util util/error.cpp util/file.cpp)
 target_include_directories(shape_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 shape_warnings(shape_util)
 

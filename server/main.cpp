@@ -16,16 +16,12 @@
 
 #include "collection/collection.h"
 #include "service.h"
+#include "util/file.h"
 
 namespace {
 
 std::string readFile(const std::string& path, const char* what) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw shape::Error(shape::ErrorCode::kNotFound, std::string("cannot read the ") + what +
-                                                               " file '" + path + "'");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
+  return shape::readFileBytes(path, std::string(what) + " file", shape::ErrorCode::kNotFound);
 }
 
 std::string trim(std::string s) {

@@ -20,6 +20,7 @@
 #include <unistd.h>
 
 #include "util/error.h"
+#include "util/file.h"
 
 namespace shape {
 namespace {
@@ -274,13 +275,10 @@ Mesh readMeshFromBytes(const std::string& bytes, const std::string& format_in,
 }
 
 Mesh readMesh(const std::string& path, ReadReport* report) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(ErrorCode::kIo, "cannot open mesh file '" + path + "'");
-  std::ostringstream content;
-  content << in.rdbuf();
+  const std::string content = readFileBytes(path, "mesh file");
   std::string format = formatFromPath(path);
   try {
-    return readMeshFromBytes(content.str(), format, report);
+    return readMeshFromBytes(content, format, report);
   } catch (const Error& e) {
     throw Error(e.code(), path + ": " + e.what());
   }

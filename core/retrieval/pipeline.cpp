@@ -8,6 +8,7 @@
 
 #include "descriptors/spectral_signature.h"
 #include "util/error.h"
+#include "util/file.h"
 #include "util/hash.h"
 #include "util/timer.h"
 
@@ -126,13 +127,10 @@ EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions&
 #pragma omp parallel for schedule(dynamic, 1)
   for (int i = 0; i < N; ++i) {
     try {
-      std::ifstream in(dataset.items[i].path, std::ios::binary);
-      if (!in) throw Error(ErrorCode::kIo, "cannot open '" + dataset.items[i].path + "'");
-      std::ostringstream bytes;
-      bytes << in.rdbuf();
+      const std::string bytes = readFileBytes(dataset.items[i].path, "mesh file");
       bool hit = false;
-      hashes[i] = contentHash(bytes.str());
-      bases[i] = spectrumOf(bytes.str(), dataset.items[i].path, options, cache, &hit);
+      hashes[i] = contentHash(bytes);
+      bases[i] = spectrumOf(bytes, dataset.items[i].path, options, cache, &hit);
       if (hit) ++hits;
     } catch (const Error& e) {
       errors[i] = e.what();
