@@ -540,10 +540,9 @@ int runEvaluateServer(const ConnectionArgs& c, const EvaluateArgs& a, std::ostre
       auto sctx = client.context();
       if (grpc::Status s = client.stub().Stats(sctx.get(), v1::StatsRequest(), &before); !s.ok())
         return fail(err, s, "stats");
-      auto features = [](const std::string& o) { return o.substr(0, o.find(" vocab=")); };
-      if (features(before.defaults()) != features(describeOptions(a.options))) {
-        err << "error: the server computes features as '" << features(before.defaults())
-            << "' but this evaluation asks for '" << features(describeOptions(a.options))
+      if (before.features() != describeFeatureOptions(a.options)) {
+        err << "error: the server computes features as '" << before.features()
+            << "' but this evaluation asks for '" << describeFeatureOptions(a.options)
             << "'; with --server only --vocab, --coding, --levels, --combine, --distance and "
                "--seed can change\n";
         return 2;

@@ -329,6 +329,7 @@ Status ShapeService::Stats(grpc::ServerContext* context, const v1::StatsRequest*
     reply->set_indexed(s.indexed);
     reply->set_database_bytes(s.database_bytes);
     reply->set_defaults(s.defaults);
+    reply->set_features(s.features);
     reply->set_version(SHAPE_VERSION);
     reply->set_schema_version(s.schema_version);
     return Status::OK;

@@ -346,7 +346,7 @@ TEST(Service, BadInputGetsTheRightCodeAndChangesNothing) {
       {"range.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n"},
       {"truncated.off", "OFF\n4 2 0\n0 0 0\n1 0 0\n"},
       {"zeroarea.off", "OFF\n3 1 0\n0 0 0\n0 0 0\n0 0 0\n3 0 1 2\n"},
-      {"garbage.bin", std::string("\x01\x02\x03 not a mesh", 17)},
+      {"garbage.bin", std::string("\x01\x02\x03 not a mesh", 14)},
   };
   for (const auto& [name, bytes] : broken) {
     const grpc::Status s = ingest(stub, name, bytes, "", &r, token);

@@ -10,13 +10,6 @@
 namespace shape {
 namespace {
 
-// The options that shape a stored spectrum and descriptor. A database holds features of one
-// kind only; vocabularies and histograms can change freely.
-std::string featureOptions(const RetrievalOptions& o) {
-  const std::string all = describeOptions(o);
-  return all.substr(0, all.find(" vocab="));
-}
-
 void checkTopK(int top_k) {
   if (top_k < 1 || top_k > Collection::kMaxTopK)
     throw Error(ErrorCode::kInvalidArgument, "top_k must be 1.." +
@@ -44,7 +37,8 @@ Collection::Collection(const std::string& db_path, CollectionOptions options)
     : options_(std::move(options)),
       index_path_(options_.index_path.empty() ? db_path + ".index" : options_.index_path),
       store_(std::make_unique<Store>(db_path)) {
-  const std::string features = featureOptions(options_.pipeline);
+  // Vocabularies and histograms can change freely; features are fixed per database.
+  const std::string features = describeFeatureOptions(options_.pipeline);
   const std::string stored = store_->meta("features");
   if (stored.empty()) {
     store_->setMeta("features", features);
@@ -418,6 +412,7 @@ CollectionStats Collection::stats() {
   s.database_bytes = store_->fileBytes();
   s.schema_version = store_->schemaVersion();
   s.defaults = describeOptions(options_.pipeline);
+  s.features = describeFeatureOptions(options_.pipeline);
   std::shared_lock<std::shared_mutex> lock(state_);
   s.active = active_;
   if (s.active) s.active->histograms = static_cast<int>(entries_.size());

@@ -83,7 +83,7 @@ struct CollectionStats {
   int64_t shapes = 0, labelled = 0, indexed = 0, database_bytes = 0;
   int vocabularies = 0;
   std::optional<VocabularyRecord> active;
-  std::string index, defaults;
+  std::string index, defaults, features;
   int schema_version = 0;
 };
 

@@ -37,6 +37,11 @@ std::string describeOptions(const RetrievalOptions& o) {
   return s.str();
 }
 
+std::string describeFeatureOptions(const RetrievalOptions& o) {
+  const std::string all = describeOptions(o);
+  return all.substr(0, all.find(" vocab="));
+}
+
 Eigen::VectorXd secondEigenvector(const Eigenbasis& basis) {
   const double first = firstNonZeroEigenvalue(basis);
   for (int l = 0; l < basis.size(); ++l)

@@ -48,6 +48,10 @@ struct RetrievalOptions {
 // A one-line description of the options that change a histogram (stored with vocabularies).
 std::string describeOptions(const RetrievalOptions& options);
 
+// The part of describeOptions that shapes a spectrum and a point descriptor (everything
+// before the vocabulary): a database holds features of one such kind only.
+std::string describeFeatureOptions(const RetrievalOptions& options);
+
 // φ_2: the first non-constant eigenvector (after every constant one on a mesh of several
 // components).
 Eigen::VectorXd secondEigenvector(const Eigenbasis& basis);
