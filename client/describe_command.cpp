@@ -5,13 +5,14 @@
 #include <nlohmann/json.hpp>
 #include <ostream>
 
+#include "command_util.h"
 #include "util/error.h"
 #include "util/timer.h"
 
 namespace shape {
 
 int runDescribe(const DescribeArgs& args, std::ostream& out, std::ostream& err) {
-  try {
+  return guardCommand(err, [&]() -> int {
     Stopwatch watch;
     const PreparedMesh pm = loadMesh(args.mesh_path, args.prepare);
     const double t_load = watch.lap();
@@ -90,10 +91,7 @@ int runDescribe(const DescribeArgs& args, std::ostream& out, std::ostream& err) 
     out << "  seconds: load " << t_load << ", operators " << t_ops << ", eigensolve " << t_eig
         << ", descriptor " << t_desc << "\n";
     return 0;
-  } catch (const Error& e) {
-    err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";
-    return 1;
-  }
+  });
 }
 
 }  // namespace shape

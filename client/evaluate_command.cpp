@@ -9,6 +9,7 @@
 #include <ostream>
 #include <sstream>
 
+#include "command_util.h"
 #include "util/error.h"
 
 namespace shape {
@@ -95,21 +96,15 @@ void printEvaluation(const EvaluationView& v, bool json, const std::string& plot
 }
 
 int runEvaluate(const EvaluateArgs& args, std::ostream& out, std::ostream& err) {
-  try {
+  return guardCommand(err, [&]() -> int {
     const Dataset ds = readDataset(args.dataset, args.labels);
     const SpectrumCache cache(args.no_cache ? ""
                               : args.cache_dir.empty() ? SpectrumCache::defaultDir()
                                                        : args.cache_dir);
-    const bool bar = args.progress && isatty(STDERR_FILENO);
+    const ProgressBar bar(args.progress);
     ProgressFn progress;
-    if (bar)
-      progress = [&](const std::string& stage, int done, int total) {
-        const int width = 30, filled = total ? width * done / total : width;
-        std::fprintf(stderr, "\r%-12s [%s%s] %d/%d", stage.c_str(), std::string(filled, '#').c_str(),
-                     std::string(width - filled, ' ').c_str(), done, total);
-        if (done == total) std::fprintf(stderr, "\n");
-        std::fflush(stderr);
-      };
+    if (bar.enabled())
+      progress = [&](const std::string& stage, int done, int total) { bar.show(stage, done, total); };
     const EvaluationResult r = evaluateDataset(ds, args.options, cache, progress);
     EvaluationView view;
     view.title = ds.root + ": " + std::to_string(r.shapes) + " shapes, " +
@@ -126,10 +121,7 @@ int runEvaluate(const EvaluateArgs& args, std::ostream& out, std::ostream& err) 
     view.footer = " (cache hits " + std::to_string(r.cache_hits) + "/" + std::to_string(r.shapes) + ")";
     printEvaluation(view, args.json, args.plot_svg, out);
     return 0;
-  } catch (const Error& e) {
-    err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";
-    return 1;
-  }
+  });
 }
 
 }  // namespace shape

@@ -11,6 +11,7 @@
 #include "mesh/prepare_mesh.h"
 #include "mesh/write_mesh.h"
 #include "spectral/eigenbasis.h"
+#include "command_util.h"
 #include "util/error.h"
 #include "util/timer.h"
 
@@ -72,16 +73,11 @@ std::string scaleName(double s) {
   return o.str();
 }
 
-int fail(std::ostream& err, const Error& e) {
-  err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";
-  return 1;
-}
-
 }  // namespace
 
 int runRegister(const std::string& mesh, int vertex, int top, const FsgArgs& args,
                 std::ostream& out, std::ostream& err) {
-  try {
+  return guardCommand(err, [&]() -> int {
     const Loaded l = load(mesh, args);
     const int v = preparedVertex(l, vertex, mesh);
     const Eigen::MatrixXd D = registrationDistances(l.descriptor, l.basis, args.fsg, v);
@@ -124,14 +120,12 @@ int runRegister(const std::string& mesh, int vertex, int top, const FsgArgs& arg
     }
     for (const auto& w : written) out << "wrote " << w << "\n";
     return 0;
-  } catch (const Error& e) {
-    return fail(err, e);
-  }
+  });
 }
 
 int runCorrespond(const std::string& mesh_a, const std::string& mesh_b, int points,
                   const FsgArgs& args, std::ostream& out, std::ostream& err) {
-  try {
+  return guardCommand(err, [&]() -> int {
     const Loaded a = load(mesh_a, args), b = load(mesh_b, args);
     const std::vector<int> chosen = farthestPoints(a.mesh.mesh.V, points);
     const std::vector<PointMatch> matches = correspond(a.descriptor, b.descriptor, chosen);
@@ -174,14 +168,12 @@ int runCorrespond(const std::string& mesh_a, const std::string& mesh_b, int poin
           << m["distance"].get<double>() << ")\n";
     for (const auto& w : written) out << "wrote " << w << "\n";
     return 0;
-  } catch (const Error& e) {
-    return fail(err, e);
-  }
+  });
 }
 
 int runSegment(const std::string& mesh, const SegmentOptions& so, const FsgArgs& args,
                std::ostream& out, std::ostream& err) {
-  try {
+  return guardCommand(err, [&]() -> int {
     const Loaded l = load(mesh, args);
     const Eigen::VectorXi labels = segment(l.descriptor, l.mesh.mesh.V, so);
     if (!args.out.empty()) {
@@ -205,9 +197,7 @@ int runSegment(const std::string& mesh, const SegmentOptions& so, const FsgArgs&
     out << "\n";
     if (!args.out.empty()) out << "wrote " << args.out << "\n";
     return 0;
-  } catch (const Error& e) {
-    return fail(err, e);
-  }
+  });
 }
 
 }  // namespace shape

@@ -21,6 +21,7 @@
 #include "mesh/read_mesh.h"
 #include "retrieval/dataset.h"
 #include "shape_retrieval.grpc.pb.h"
+#include "command_util.h"
 #include "util/error.h"
 #include "util/file.h"
 
@@ -92,25 +93,6 @@ class Client {
  private:
   ConnectionArgs args_;
   std::unique_ptr<ShapeRetrieval::Stub> stub_;
-};
-
-class Progress {
- public:
-  Progress(bool enabled, std::string stage, int total)
-      : enabled_(enabled && isatty(STDERR_FILENO)), stage_(std::move(stage)), total_(total) {}
-  void step(int done) {
-    if (!enabled_) return;
-    const int width = 30, filled = total_ ? width * done / total_ : width;
-    std::fprintf(stderr, "\r%-10s [%s%s] %d/%d", stage_.c_str(), std::string(filled, '#').c_str(),
-                 std::string(width - filled, ' ').c_str(), done, total_);
-    if (done == total_) std::fprintf(stderr, "\n");
-    std::fflush(stderr);
-  }
-
- private:
-  bool enabled_;
-  std::string stage_;
-  int total_;
 };
 
 nlohmann::json infoJson(const v1::ShapeInfo& s) {
@@ -195,7 +177,7 @@ void writeShape(Writer* w, const std::string& name,
 }  // namespace
 
 int runIngest(const ConnectionArgs& c, const IngestArgs& a, std::ostream& out, std::ostream& err) {
-  try {
+  return guardCommand(err, [&]() -> int {
     const std::vector<std::string> files = meshFiles(a.paths);
     if (files.empty()) {
       err << "error: no mesh files (.off .obj .ply .stl) in the given paths\n";
@@ -217,7 +199,7 @@ int runIngest(const ConnectionArgs& c, const IngestArgs& a, std::ostream& out, s
     std::atomic<size_t> next{0};
     std::atomic<int> done{0};
     std::mutex mutex;
-    Progress bar(a.progress && !a.json, "ingest", static_cast<int>(files.size()));
+    ProgressBar bar(a.progress && !a.json, "ingest", static_cast<int>(files.size()));
     struct Outcome {
       std::string file;
       grpc::Status status;
@@ -287,14 +269,11 @@ int runIngest(const ConnectionArgs& c, const IngestArgs& a, std::ostream& out, s
               << o.status.error_message() << "\n";
     }
     return failed ? 1 : 0;
-  } catch (const Error& e) {
-    err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";
-    return 1;
-  }
+  });
 }
 
 int runQuery(const ConnectionArgs& c, const QueryArgs& a, std::ostream& out, std::ostream& err) {
-  try {
+  return guardCommand(err, [&]() -> int {
     Client client(c);
     v1::QueryRequest req;
     if (!a.mesh.empty()) {
@@ -339,15 +318,12 @@ int runQuery(const ConnectionArgs& c, const QueryArgs& a, std::ostream& out, std
         << std::setprecision(1) << reply.seconds() * 1000 << " ms (vocabulary "
         << reply.vocabulary_id() << ")\n";
     return 0;
-  } catch (const Error& e) {
-    err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";
-    return 1;
-  }
+  });
 }
 
 int runGet(const ConnectionArgs& c, int64_t id, const std::string& mesh_out, bool json,
            std::ostream& out, std::ostream& err) {
-  try {
+  return guardCommand(err, [&]() -> int {
     Client client(c);
     v1::GetRequest req;
     req.set_id(id);
@@ -374,15 +350,12 @@ int runGet(const ConnectionArgs& c, int64_t id, const std::string& mesh_out, boo
       for (const auto& [k, v] : info.metadata()) out << "  " << k << " = " << v << "\n";
     }
     return 0;
-  } catch (const Error& e) {
-    err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";
-    return 1;
-  }
+  });
 }
 
 int runList(const ConnectionArgs& c, int64_t after_id, int limit, const std::string& label,
             bool json, std::ostream& out, std::ostream& err) {
-  try {
+  return guardCommand(err, [&]() -> int {
     Client client(c);
     nlohmann::json j = nlohmann::json::array();
     int64_t total = 0;
@@ -411,30 +384,29 @@ int runList(const ConnectionArgs& c, int64_t after_id, int limit, const std::str
     if (json) out << nlohmann::json{{"shapes", j}, {"total", total}}.dump(2) << "\n";
     else out << shown << " of " << total << " shapes\n";
     return 0;
-  } catch (const Error& e) {
-    err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";
-    return 1;
-  }
+  });
 }
 
 int runDelete(const ConnectionArgs& c, const std::vector<int64_t>& ids, std::ostream& out,
               std::ostream& err) {
-  Client client(c);
-  int failed = 0;
-  for (int64_t id : ids) {
-    v1::DeleteRequest req;
-    req.set_id(id);
-    v1::DeleteReply reply;
-    auto ctx = client.context(1, true);
-    const grpc::Status s = client.stub().Delete(ctx.get(), req, &reply);
-    if (!s.ok()) {
-      fail(err, s, "delete " + std::to_string(id));
-      ++failed;
-    } else {
-      out << "deleted " << id << "\n";
+  return guardCommand(err, [&]() -> int {
+    Client client(c);
+    int failed = 0;
+    for (int64_t id : ids) {
+      v1::DeleteRequest req;
+      req.set_id(id);
+      v1::DeleteReply reply;
+      auto ctx = client.context(1, true);
+      const grpc::Status s = client.stub().Delete(ctx.get(), req, &reply);
+      if (!s.ok()) {
+        fail(err, s, "delete " + std::to_string(id));
+        ++failed;
+      } else {
+        out << "deleted " << id << "\n";
+      }
     }
-  }
-  return failed ? 1 : 0;
+    return failed ? 1 : 0;
+  });
 }
 
 namespace {
@@ -455,7 +427,7 @@ grpc::Status train(Client& client, const TrainArgs& a, v1::TrainReply* reply) {
 }  // namespace
 
 int runTrain(const ConnectionArgs& c, const TrainArgs& a, std::ostream& out, std::ostream& err) {
-  try {
+  return guardCommand(err, [&]() -> int {
     Client client(c);
     v1::TrainReply reply;
     const grpc::Status s = train(client, a, &reply);
@@ -474,14 +446,11 @@ int runTrain(const ConnectionArgs& c, const TrainArgs& a, std::ostream& out, std
       out << "\n";
     }
     return 0;
-  } catch (const Error& e) {
-    err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";
-    return 1;
-  }
+  });
 }
 
 int runStats(const ConnectionArgs& c, bool json, std::ostream& out, std::ostream& err) {
-  try {
+  return guardCommand(err, [&]() -> int {
     Client client(c);
     v1::StatsReply r;
     auto ctx = client.context();
@@ -510,15 +479,12 @@ int runStats(const ConnectionArgs& c, bool json, std::ostream& out, std::ostream
           << r.schema_version() << "\n";
     }
     return 0;
-  } catch (const Error& e) {
-    err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";
-    return 1;
-  }
+  });
 }
 
 int runEvaluateServer(const ConnectionArgs& c, const EvaluateArgs& a, std::ostream& out,
                       std::ostream& err) {
-  try {
+  return guardCommand(err, [&]() -> int {
     const Dataset ds = readDataset(a.dataset, a.labels);
     const int N = static_cast<int>(ds.items.size());
     Client client(c);
@@ -551,7 +517,7 @@ int runEvaluateServer(const ConnectionArgs& c, const EvaluateArgs& a, std::ostre
     {
       auto ctx = client.context(std::max(10.0, N / 10.0), true);
       auto stream = client.stub().IngestBatch(ctx.get());
-      Progress bar(a.progress && !a.json, "ingest", N);
+      ProgressBar bar(a.progress && !a.json, "ingest", N);
       std::thread reader([&] {
         v1::IngestReply r;
         for (int i = 0; i < N && stream->Read(&r); ++i) {
@@ -598,7 +564,7 @@ int runEvaluateServer(const ConnectionArgs& c, const EvaluateArgs& a, std::ostre
     std::map<int64_t, int> row_of;
     for (int i = 0; i < N; ++i) row_of[ids[i]] = i;
     Eigen::MatrixXd D = Eigen::MatrixXd::Constant(N, N, std::numeric_limits<double>::infinity());
-    Progress bar(a.progress && !a.json, "query", N);
+    ProgressBar bar(a.progress && !a.json, "query", N);
     for (int i = 0; i < N; ++i) {
       D(i, i) = 0;
       v1::QueryRequest req;
@@ -638,10 +604,7 @@ int runEvaluateServer(const ConnectionArgs& c, const EvaluateArgs& a, std::ostre
     view.footer = " (vocabulary " + std::to_string(trained.vocabulary().id()) + ")";
     printEvaluation(view, a.json, a.plot_svg, out);
     return 0;
-  } catch (const Error& e) {
-    err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";
-    return 1;
-  }
+  });
 }
 
 namespace {
@@ -657,7 +620,7 @@ v1::FsgParams fsgParams(const std::vector<double>& scales, int samples, int eige
 int runRegisterRemote(const ConnectionArgs& c, int64_t id, int vertex, int top,
                       const std::vector<double>& scales, int samples, int eigenpairs, bool json,
                       std::ostream& out, std::ostream& err) {
-  try {
+  return guardCommand(err, [&]() -> int {
     Client client(c);
     v1::RegisterRequest req;
     req.set_id(id);
@@ -685,16 +648,13 @@ int runRegisterRemote(const ConnectionArgs& c, int64_t id, int vertex, int top,
       }
     }
     return 0;
-  } catch (const Error& e) {
-    err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";
-    return 1;
-  }
+  });
 }
 
 int runCorrespondRemote(const ConnectionArgs& c, int64_t id_a, int64_t id_b, int points,
                         const std::vector<double>& scales, int samples, int eigenpairs,
                         bool json, std::ostream& out, std::ostream& err) {
-  try {
+  return guardCommand(err, [&]() -> int {
     Client client(c);
     v1::CorrespondRequest req;
     req.set_id_a(id_a);
@@ -716,16 +676,13 @@ int runCorrespondRemote(const ConnectionArgs& c, int64_t id_a, int64_t id_b, int
         out << "  " << m.a() << " -> " << m.b() << "  (" << m.distance() << ")\n";
     }
     return 0;
-  } catch (const Error& e) {
-    err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";
-    return 1;
-  }
+  });
 }
 
 int runSegmentRemote(const ConnectionArgs& c, int64_t id, int k, unsigned seed,
                      double coordinate_weight, const std::vector<double>& scales, int samples,
                      int eigenpairs, bool json, std::ostream& out, std::ostream& err) {
-  try {
+  return guardCommand(err, [&]() -> int {
     Client client(c);
     v1::SegmentRequest req;
     req.set_id(id);
@@ -747,10 +704,7 @@ int runSegmentRemote(const ConnectionArgs& c, int64_t id, int k, unsigned seed,
       out << "\n";
     }
     return 0;
-  } catch (const Error& e) {
-    err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";
-    return 1;
-  }
+  });
 }
 
 }  // namespace shape

@@ -1,0 +1,39 @@
+// What every client command shares: the error line and exit code of a failed command, and
+// the progress bar of a long one.
+#pragma once
+
+#include <ostream>
+#include <string>
+
+#include "util/error.h"
+
+namespace shape {
+
+// Runs a command body returning its exit code; a shape::Error becomes
+// "error (<code>): <message>" on err and exit code 1.
+template <class Body>
+int guardCommand(std::ostream& err, Body&& body) {
+  try {
+    return body();
+  } catch (const Error& e) {
+    err << "error (" << errorCodeName(e.code()) << "): " << e.what() << "\n";
+    return 1;
+  }
+}
+
+// "\r<stage> [#####     ] done/total" on stderr, a newline once done == total. Drawn only
+// when `wanted` and stderr is a terminal.
+class ProgressBar {
+ public:
+  ProgressBar(bool wanted, std::string stage = "", int total = 0);
+  void step(int done) { show(stage_, done, total_); }
+  void show(const std::string& stage, int done, int total) const;
+  bool enabled() const { return enabled_; }
+
+ private:
+  bool enabled_;
+  std::string stage_;
+  int total_;
+};
+
+}  // namespace shape
