@@ -250,6 +250,14 @@ struct Store::Impl {
       throw;
     }
   }
+  // The id of a stored shape with exactly these bytes (hash first, then the bytes).
+  std::optional<int64_t> duplicateOf(const std::string& mesh_bytes) {
+    Statement st(db, "SELECT id, mesh FROM shapes WHERE content_hash = ? ORDER BY id");
+    st.bind(1, contentHash(mesh_bytes));
+    while (st.step())
+      if (st.bytes(1) == mesh_bytes) return st.i64(0);
+    return std::nullopt;
+  }
   void bumpGeneration() {
     exec("INSERT INTO meta(key, value) VALUES('generation', '1') ON CONFLICT(key) DO UPDATE "
          "SET value = CAST(value AS INTEGER) + 1");
@@ -347,11 +355,7 @@ int64_t Store::fileBytes() {
 
 std::optional<int64_t> Store::findDuplicate(const std::string& mesh_bytes) {
   std::lock_guard<std::mutex> lock(impl_->mutex);
-  Statement st(impl_->db, "SELECT id, mesh FROM shapes WHERE content_hash = ? ORDER BY id");
-  st.bind(1, contentHash(mesh_bytes));
-  while (st.step())
-    if (st.bytes(1) == mesh_bytes) return st.i64(0);
-  return std::nullopt;
+  return impl_->duplicateOf(mesh_bytes);
 }
 
 int64_t Store::insertShape(const ShapeRecord& shape, const std::string& mesh_bytes,
@@ -359,16 +363,11 @@ int64_t Store::insertShape(const ShapeRecord& shape, const std::string& mesh_byt
                            const Eigen::VectorXd* histogram, bool* duplicate) {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   return impl_->transaction([&]() -> int64_t {
-    const std::string hash = contentHash(mesh_bytes);
-    {
-      Statement st(impl_->db, "SELECT id, mesh FROM shapes WHERE content_hash = ? ORDER BY id");
-      st.bind(1, hash);
-      while (st.step())
-        if (st.bytes(1) == mesh_bytes) {
-          if (duplicate) *duplicate = true;
-          return st.i64(0);
-        }
+    if (const auto existing = impl_->duplicateOf(mesh_bytes)) {
+      if (duplicate) *duplicate = true;
+      return *existing;
     }
+    const std::string hash = contentHash(mesh_bytes);
     if (duplicate) *duplicate = false;
     Statement ins(impl_->db,
                   "INSERT INTO shapes(name, label, metadata, format, content_hash, mesh, "
