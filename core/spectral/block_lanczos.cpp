@@ -39,77 +39,47 @@ void applyT(const LDLT& ldlt, const Eigen::VectorXd& sqrtM, const Eigen::MatrixX
 
 // Gram-Schmidt against the first p columns of Q without a general matrix product: Eigen's
 // GEMM packs the whole n x p basis for every thin (n x b) product, which was half of the
-// solve time. Here rows are split in chunks that stay in cache and each column of Q is
-// read once per pass; both passes run on every core.
-constexpr int kRowChunk = 1024;
-
-// h = Q(:, 0:p)ᵀ W.
-void projectionCoefficients(const Eigen::MatrixXd& Q, int p, const Eigen::MatrixXd& W,
-                            Eigen::MatrixXd& h) {
+// solve time. One sweep over Q in row chunks that stay in cache, on every core: first
+// W -= Q(:, 0:p) h (when `subtract` is given), then *project = Q(:, 0:p)ᵀ W of the result
+// (when `project` is given), so a subtraction and the next projection share one read of Q.
+void gramSchmidtSweep(const Eigen::MatrixXd& Q, int p, Eigen::MatrixXd& W,
+                      const Eigen::MatrixXd* subtract, Eigen::MatrixXd* project, int chunk) {
   const int n = static_cast<int>(W.rows()), b = static_cast<int>(W.cols());
-  const int chunks = (n + kRowChunk - 1) / kRowChunk;
-  h = Eigen::MatrixXd::Zero(p, b);
+  const int chunks = (n + chunk - 1) / chunk;
+  if (project) *project = Eigen::MatrixXd::Zero(p, b);
 #pragma omp parallel
   {
-    Eigen::MatrixXd local = Eigen::MatrixXd::Zero(p, b);
+    Eigen::MatrixXd local = Eigen::MatrixXd::Zero(project ? p : 0, b);
 #pragma omp for schedule(static) nowait
     for (int c = 0; c < chunks; ++c) {
-      const int r0 = c * kRowChunk, len = std::min(kRowChunk, n - r0);
-      const auto Wc = W.middleRows(r0, len);
-      for (int j = 0; j < p; ++j) {
-        const auto q = Q.col(j).segment(r0, len);
-        for (int col = 0; col < b; ++col) local(j, col) += q.dot(Wc.col(col));
-      }
-    }
-#pragma omp critical
-    h += local;
-  }
-}
-
-// W -= Q(:, 0:p) h.
-void subtractProjection(const Eigen::MatrixXd& Q, int p, const Eigen::MatrixXd& h,
-                        Eigen::MatrixXd& W) {
-  const int n = static_cast<int>(W.rows()), b = static_cast<int>(W.cols());
-  const int chunks = (n + kRowChunk - 1) / kRowChunk;
-#pragma omp parallel for schedule(static)
-  for (int c = 0; c < chunks; ++c) {
-    const int r0 = c * kRowChunk, len = std::min(kRowChunk, n - r0);
-    auto Wc = W.middleRows(r0, len);
-    for (int j = 0; j < p; ++j) {
-      const auto q = Q.col(j).segment(r0, len);
-      for (int col = 0; col < b; ++col) Wc.col(col) -= h(j, col) * q;
-    }
-  }
-}
-
-// W -= Q(:, 0:p) h, and h_next = Q(:, 0:p)ᵀ W of the result, in one sweep over Q: each row
-// chunk of Q is still in cache for the second product (three passes over Q for classical
-// Gram-Schmidt twice instead of four).
-void subtractAndProject(const Eigen::MatrixXd& Q, int p, const Eigen::MatrixXd& h,
-                        Eigen::MatrixXd& W, Eigen::MatrixXd& h_next) {
-  const int n = static_cast<int>(W.rows()), b = static_cast<int>(W.cols());
-  constexpr int kSmallChunk = 128;  // 128 rows x 500 columns of Q: 0.5 MB, in L2
-  const int chunks = (n + kSmallChunk - 1) / kSmallChunk;
-  h_next = Eigen::MatrixXd::Zero(p, b);
-#pragma omp parallel
-  {
-    Eigen::MatrixXd local = Eigen::MatrixXd::Zero(p, b);
-#pragma omp for schedule(static) nowait
-    for (int c = 0; c < chunks; ++c) {
-      const int r0 = c * kSmallChunk, len = std::min(kSmallChunk, n - r0);
+      const int r0 = c * chunk, len = std::min(chunk, n - r0);
       auto Wc = W.middleRows(r0, len);
-      for (int j = 0; j < p; ++j) {
-        const auto q = Q.col(j).segment(r0, len);
-        for (int col = 0; col < b; ++col) Wc.col(col) -= h(j, col) * q;
-      }
-      for (int j = 0; j < p; ++j) {
-        const auto q = Q.col(j).segment(r0, len);
-        for (int col = 0; col < b; ++col) local(j, col) += q.dot(Wc.col(col));
-      }
+      if (subtract)
+        for (int j = 0; j < p; ++j) {
+          const auto q = Q.col(j).segment(r0, len);
+          for (int col = 0; col < b; ++col) Wc.col(col) -= (*subtract)(j, col) * q;
+        }
+      if (project)
+        for (int j = 0; j < p; ++j) {
+          const auto q = Q.col(j).segment(r0, len);
+          for (int col = 0; col < b; ++col) local(j, col) += q.dot(Wc.col(col));
+        }
     }
+    if (project) {
 #pragma omp critical
-    h_next += local;
+      *project += local;
+    }
   }
+}
+
+// Chunk rows: 1,024 for a single product; 128 when two share the chunk (128 rows x 500
+// columns of Q is 0.5 MB, in L2).
+constexpr int kRowChunk = 1024, kSharedChunk = 128;
+
+// W -= Q(:, 0:p) Q(:, 0:p)ᵀ W, returning the coefficients in *h.
+void orthogonalizeOnce(const Eigen::MatrixXd& Q, int p, Eigen::MatrixXd& W, Eigen::MatrixXd* h) {
+  gramSchmidtSweep(Q, p, W, nullptr, h, kRowChunk);
+  gramSchmidtSweep(Q, p, W, h, nullptr, kRowChunk);
 }
 
 // Orthonormal basis of the columns of W (thin Q), and R with W = Q R.
@@ -165,16 +135,14 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
     applyT(ldlt, sqrtM, Q.middleCols(j * b, b), W);
     t_apply += sw.lap();
     res.solves += b;
-    // Block classical Gram-Schmidt; a second pass only when the first removed most of W
-    // (Kahan-Parlett: "twice is enough", and once is enough when little cancelled).
-    // In shift-invert Lanczos the first pass nearly always cancels most of W, so the second
-    // runs every step, fused with the first pass's subtraction.
+    // Block classical Gram-Schmidt twice ("twice is enough"). In shift-invert Lanczos the
+    // first pass always cancels most of W, so the second always runs; it shares a sweep
+    // over Q with the first pass's subtraction.
     Eigen::MatrixXd h2;
-    projectionCoefficients(Q, p, W, h);
-    subtractAndProject(Q, p, h, W, h2);
-    subtractProjection(Q, p, h2, W);
+    gramSchmidtSweep(Q, p, W, nullptr, &h, kRowChunk);
+    gramSchmidtSweep(Q, p, W, &h, &h2, kSharedChunk);
+    gramSchmidtSweep(Q, p, W, &h2, nullptr, kRowChunk);
     h += h2;
-    ++res.second_passes;
     H.block(0, j * b, p, b) = h;
     t_gs += sw.lap();
     thinQR(W, Qn, R1);
@@ -183,8 +151,7 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
     const double rmin = R1.diagonal().cwiseAbs().minCoeff();
     if (rmin < 1e-8 * std::max(1.0, h.cwiseAbs().maxCoeff())) {
       Eigen::MatrixXd hq;
-      projectionCoefficients(Q, p, Qn, hq);
-      subtractProjection(Q, p, hq, Qn);
+      orthogonalizeOnce(Q, p, Qn, &hq);
       Eigen::MatrixXd Qn2;
       thinQR(Qn, Qn2, R2);
       Qn = Qn2;
@@ -230,8 +197,8 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
   }
 
   if (std::getenv("SHAPE_LANCZOS_PROFILE"))
-    std::fprintf(stderr, "lanczos n=%d p=%d apply %.3f gs %.3f qr %.3f rr %.3f second %d\n", n, p,
-                 t_apply, t_gs, t_qr, t_rr, res.second_passes);
+    std::fprintf(stderr, "lanczos n=%d p=%d apply %.3f gs %.3f qr %.3f rr %.3f\n", n, p, t_apply,
+                 t_gs, t_qr, t_rr);
   sw.lap();
   res.basis_size = p;
   // Ascending eigenvalues λ = σ + 1/θ.
@@ -361,7 +328,6 @@ BlockLanczosResult blockLanczosSliced(const Sparse& C, const Eigen::VectorXd& M,
   for (const auto& r : part) {
     res.solves += r.solves;
     res.basis_size += r.basis_size;
-    res.second_passes += r.second_passes;
   }
   return res;
 }

@@ -35,7 +35,6 @@ struct BlockLanczosResult {
   Eigen::MatrixXd vectors;   // #V by k, M-orthonormal
   int basis_size = 0;        // Krylov basis size at convergence
   int solves = 0;            // applications of T (one per column)
-  int second_passes = 0;     // steps with a second Gram-Schmidt pass (every step)
   bool converged = false;
   std::string message;       // why it did not converge, when it did not
 };
