@@ -494,6 +494,30 @@ TEST(Service, EightConcurrentClientsOfAHundredQueries) {
   for (auto& c : clients) c.join();
   EXPECT_EQ(done, 800);
   EXPECT_EQ(errors, 0);
+
+  // Vocabularies are versioned: a second one becomes active, and activating the first
+  // again brings back its ranking exactly.
+  v1::QueryReply first, second, again;
+  ASSERT_TRUE(queryId(server.stub(), ids[3], 5, &first).ok());
+  v1::TrainReply tr2;
+  ASSERT_TRUE(train(server.stub(), 12, &tr2).ok());
+  EXPECT_NE(tr2.vocabulary().id(), tr.vocabulary().id());
+  ASSERT_TRUE(queryId(server.stub(), ids[3], 5, &second).ok());
+  EXPECT_EQ(second.vocabulary_id(), tr2.vocabulary().id());
+  v1::TrainRequest activate;
+  activate.set_activate_id(tr.vocabulary().id());
+  v1::TrainReply back;
+  auto c = ctx();
+  ASSERT_TRUE(server.stub().TrainVocabulary(c.get(), activate, &back).ok());
+  EXPECT_TRUE(back.vocabulary().active());
+  EXPECT_EQ(back.vocabulary().histograms(), 30);
+  ASSERT_TRUE(queryId(server.stub(), ids[3], 5, &again).ok());
+  EXPECT_EQ(again.vocabulary_id(), tr.vocabulary().id());
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_EQ(again.matches(i).id(), first.matches(i).id());
+    EXPECT_DOUBLE_EQ(again.matches(i).distance(), first.matches(i).distance());
+  }
+  EXPECT_EQ(stats(server.stub()).vocabularies(), 2);
 }
 
 TEST(Service, EvaluateThroughTheServerEqualsEvaluateLocal) {

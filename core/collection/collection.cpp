@@ -60,32 +60,38 @@ Collection::~Collection() {
   }
 }
 
-std::string Collection::indexTag() {
-  return "vocabulary=" + std::to_string(active_ ? active_->id : 0) +
+std::string Collection::indexTag(int64_t vocabulary_id, size_t shapes) {
+  return "vocabulary=" + std::to_string(vocabulary_id) +
          " generation=" + std::to_string(store_->generation()) +
-         " shapes=" + std::to_string(entries_.size());
+         " shapes=" + std::to_string(shapes);
 }
 
 void Collection::reloadState(bool try_index_file) {
   std::optional<VocabularyRecord> active = store_->activeVocabulary();
-  std::map<int64_t, Entry> entries;
   std::vector<std::pair<int64_t, Eigen::VectorXd>> pyramids;
+  if (active) pyramids = store_->histograms(active->id);
+  installState(std::move(active), pyramids, store_->catalog(), try_index_file);
+}
+
+void Collection::installState(std::optional<VocabularyRecord> active,
+                              const std::vector<std::pair<int64_t, Eigen::VectorXd>>& pyramids,
+                              const std::vector<ShapeRecord>& catalog, bool try_index_file) {
+  std::map<int64_t, Entry> entries;
   if (active) {
-    pyramids = store_->histograms(active->id);
     std::map<int64_t, const Eigen::VectorXd*> by_id;
     for (const auto& [id, v] : pyramids) by_id[id] = &v;
-    for (const ShapeRecord& r : store_->catalog()) {
+    for (const ShapeRecord& r : catalog) {
       auto it = by_id.find(r.id);
       if (it != by_id.end()) entries[r.id] = {r.name, r.label, *it->second};
     }
   }
-  std::unique_ptr<PyramidIndex> index;
+  // The index is loaded or built before the state lock is taken, so queries keep being
+  // served under the old state meanwhile (the caller holds write_, so nothing else changes
+  // the store).
   const int words = active ? active->vocabulary.size() : 0;
   const PyramidOptions pyr = active ? active->pyramid : PyramidOptions{};
-  std::unique_lock<std::shared_mutex> lock(state_);
-  active_ = std::move(active);
-  entries_ = std::move(entries);
-  const std::string tag = indexTag();
+  const std::string tag = indexTag(active ? active->id : 0, entries.size());
+  std::unique_ptr<PyramidIndex> index;
   if (try_index_file) {
     std::string reason;
     index = loadIndex(index_path_, tag, pyramids, words, pyr, options_.index, &reason);
@@ -96,12 +102,15 @@ void Collection::reloadState(bool try_index_file) {
     index = buildIndex(pyramids, words, pyr, options_.index);
     index->save(index_path_, tag);
   }
+  std::unique_lock<std::shared_mutex> lock(state_);
+  active_ = std::move(active);
+  entries_ = std::move(entries);
   index_ = std::move(index);
 }
 
 void Collection::saveIndex() {
   std::unique_lock<std::shared_mutex> lock(state_);
-  if (index_) index_->save(index_path_, indexTag());
+  if (index_) index_->save(index_path_, indexTag(active_ ? active_->id : 0, entries_.size()));
 }
 
 void Collection::checkWritable() const {
@@ -330,6 +339,7 @@ VocabularyRecord Collection::train(const TrainParams& params, const CancelFn& ca
 
   VocabularyRecord rec;
   std::vector<std::pair<int64_t, Eigen::VectorXd>> histograms;
+  std::vector<ShapeRecord> catalog;
   if (params.activate_id > 0) {
     rec = store_->getVocabulary(params.activate_id);
     const auto missing = store_->shapesWithoutHistogram(rec.id);
@@ -364,8 +374,9 @@ VocabularyRecord Collection::train(const TrainParams& params, const CancelFn& ca
     if (features.empty())
       throw Error(ErrorCode::kFailedPrecondition,
                   "the collection is empty: ingest shapes before training a vocabulary");
+    catalog = store_->catalog();
     std::map<int64_t, std::string> hash_of;
-    for (const ShapeRecord& r : store_->catalog()) hash_of[r.id] = r.content_hash;
+    for (const ShapeRecord& r : catalog) hash_of[r.id] = r.content_hash;
     std::vector<Eigen::MatrixXd> descriptors;
     std::vector<std::string> hashes;
     descriptors.reserve(features.size());
@@ -391,9 +402,14 @@ VocabularyRecord Collection::train(const TrainParams& params, const CancelFn& ca
     rec.id = store_->insertVocabulary(rec, histograms, true);
   }
   lap("store");
-  reloadState(false);
+  VocabularyRecord stored = store_->getVocabulary(rec.id);
+  if (params.activate_id > 0) {
+    reloadState(false);  // the histograms computed here were only the missing ones
+  } else {
+    installState(stored, histograms, catalog, false);
+  }
   lap("index");
-  return store_->getVocabulary(rec.id);
+  return stored;
 }
 
 FsgShape Collection::fsgOf(int64_t id, const FsgOptions& options, int eigenpairs) {

@@ -147,7 +147,13 @@ class Collection {
                                 std::map<std::string, double>* seconds) const;
   // Replaces the in-memory state with the store's active vocabulary (caller holds write_).
   void reloadState(bool try_index_file);
-  std::string indexTag();
+  // Replaces it with the given vocabulary, its pyramids and the shapes' names and labels
+  // (caller holds write_); loads the index file when asked and it matches, else builds it.
+  void installState(std::optional<VocabularyRecord> active,
+                    const std::vector<std::pair<int64_t, Eigen::VectorXd>>& pyramids,
+                    const std::vector<ShapeRecord>& catalog, bool try_index_file);
+  // The database state an index file is built from.
+  std::string indexTag(int64_t vocabulary_id, size_t shapes);
   QueryResult rank(const Eigen::VectorXd& query, int64_t exclude, int top_k, bool exact) const;
   void checkWritable() const;
 
