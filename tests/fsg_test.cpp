@@ -130,9 +130,15 @@ TEST(Fsg, BiharmonicEmbeddingAndNeighbourhoods) {
   for (int i = 0; i < E.rows(); ++i)
     brute = std::max(brute, (E.rowwise() - E.row(i)).rowwise().norm().maxCoeff());
   EXPECT_NEAR(biharmonicDiameter(E), brute, 1e-9 * brute);
-  const std::vector<int> nb = neighbourhood(E, 10, 0.1 * brute);
-  EXPECT_TRUE(std::find(nb.begin(), nb.end(), 10) != nb.end());
-  EXPECT_LT(nb.size(), static_cast<size_t>(E.rows()));
+  // The radius search returns exactly the brute-force neighbourhood.
+  for (int v : {0, 10, 400}) {
+    std::vector<int> expected;
+    for (int j = 0; j < E.rows(); ++j)
+      if ((E.row(v) - E.row(j)).norm() <= 0.1 * brute) expected.push_back(j);
+    EXPECT_EQ(neighbourhood(E, v, 0.1 * brute), expected) << v;
+    EXPECT_GT(expected.size(), 1u);
+    EXPECT_LT(expected.size(), static_cast<size_t>(E.rows()));
+  }
   FsgOptions o;
   EXPECT_EQ(d.descriptor.cols(), fsgDimension(d.basis, o));
   EXPECT_EQ(d.descriptor.cols(), 2 * (2 * 16 + 8));

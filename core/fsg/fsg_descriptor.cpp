@@ -182,10 +182,7 @@ double biharmonicDiameter(const Eigen::MatrixXd& E) {
 std::vector<int> neighbourhood(const Eigen::MatrixXd& E, int i, double radius) {
   if (i < 0 || i >= E.rows())
     throw Error(ErrorCode::kInvalidArgument, "vertex " + std::to_string(i) + " is out of range");
-  std::vector<int> out;
-  for (int j = 0; j < E.rows(); ++j)
-    if ((E.row(i) - E.row(j)).squaredNorm() <= radius * radius) out.push_back(j);
-  return out;
+  return RadiusSearch(E).query(i, radius);
 }
 
 int fsgDimension(const Eigenbasis& basis, const FsgOptions& o) {

@@ -69,7 +69,8 @@ Eigen::MatrixXd biharmonicEmbedding(const Eigenbasis& basis);
 // tried; a lower bound in general).
 double biharmonicDiameter(const Eigen::MatrixXd& embedding);
 
-// Vertices within `radius` of vertex i in the embedding (i included), ascending.
+// Vertices within `radius` of vertex i in the embedding (i included), ascending, by the
+// radius search fsgDescriptor uses.
 std::vector<int> neighbourhood(const Eigen::MatrixXd& embedding, int i, double radius);
 
 // Dimension of the descriptor for the options (per scale: 2T + m, times the scales).
