@@ -77,10 +77,7 @@ HksOptions featureOptions(const Eigenbasis& basis, const FsgOptions& o) {
   HksOptions h = o.hks;
   if (h.times.empty()) {
     const int j = std::clamp(o.longest_time_eigenvalue, 1, basis.size() - 1);
-    const int i = o.shortest_time_eigenvalue > 0
-                      ? std::clamp(o.shortest_time_eigenvalue, j, basis.size() - 1)
-                      : basis.size() - 1;
-    const double lmax = basis.values[i];
+    const double lmax = basis.values[basis.size() - 1];
     const double lj = std::max(basis.values[j], 1e-12 * lmax);
     const Eigen::VectorXd t =
         logspace(4 * std::log(10.0) / lmax, 4 * std::log(10.0) / lj, std::max(1, h.num_times));

@@ -38,21 +38,18 @@ struct FsgOptions {
   double sample_radius = 0;   // r: samples at least 2r apart, as a fraction of D_max
                               // (0 = no floor; the spacing then follows from `samples`)
   int eigenvalues = 8;        // m: leading eigenvalues of the sample graph kept
-  int sampling_dims = 8;
+  int sampling_dims = 8;      // leading biharmonic coordinates used to space the samples
   // true: the paper's eq. 4, the variance scaled to L∞ norm 1 on its own. false: the
   // variance divided by the square of the mean's L∞ norm and the eigenvalues by that norm,
   // so both stay relative to the features' level (more stable under noise, worse
   // correspondences; README).
-  bool separate_variance_scale = true;      // leading biharmonic coordinates used to space the samples
+  bool separate_variance_scale = true;
   // The samples' HKS times run from 4 ln10 / λ_max up to 4 ln10 / λ_j with j =
   // `longest_time_eigenvalue` (index in the ascending spectrum, the constant pair at 0;
   // 1 = λ_2, the usual global range). Larger j keeps the features local, which is what
   // lets a small scale see only local shape (the five finger tips alike); SPEC leaves the
   // times open.
   int longest_time_eigenvalue = 5;
-  // ... and start at 4 ln10 / λ_i with i = `shortest_time_eigenvalue` (0 = the largest λ
-  // computed). Smaller i drops the shortest times, the ones noise disturbs most.
-  int shortest_time_eigenvalue = 0;
   HksOptions hks = [] {       // the samples' features: scaled HKS at 16 log-spaced times
     HksOptions h;
     h.num_times = 16;
