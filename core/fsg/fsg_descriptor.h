@@ -46,10 +46,9 @@ struct FsgOptions {
   bool separate_variance_scale = true;
   // The samples' HKS times run from 4 ln10 / λ_max up to 4 ln10 / λ_j with j =
   // `longest_time_eigenvalue` (index in the ascending spectrum, the constant pair at 0;
-  // 1 = λ_2, the usual global range). Larger j keeps the features local, which is what
-  // lets a small scale see only local shape (the five finger tips alike); SPEC leaves the
-  // times open.
-  int longest_time_eigenvalue = 5;
+  // 1 = λ_2, SPEC §2's range). Larger j keeps only the shorter, more local times; with
+  // neighbourhoods widened to min_neighbourhood it measured no better (README).
+  int longest_time_eigenvalue = 1;
   HksOptions hks = [] {       // the samples' features: scaled HKS at 16 log-spaced times
     HksOptions h;
     h.num_times = 16;
