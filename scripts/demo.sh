@@ -21,7 +21,7 @@ CLIENT="$BUILD/client/shape-client --server $ADDR"
 echo "== ingest"; $CLIENT ingest "$DATASET" --jobs 2
 echo "== train";  $CLIENT train
 echo "== query by id 1"; $CLIENT query --id 1 -k 5
-FIRST=$(find "$DATASET" -type f \( -name '*.off' -o -name '*.obj' -o -name '*.ply' -o -name '*.stl' \) | sort | head -1)
+FIRST=$(find "$DATASET" -type f \( -name '*.off' -o -name '*.obj' -o -name '*.ply' -o -name '*.stl' \) | sort | sed -n 1p)  # sed reads all (head would SIGPIPE sort under pipefail)
 echo "== query by mesh $FIRST"; $CLIENT query "$FIRST" -k 5
 echo "== evaluate through the server"; $CLIENT evaluate "$DATASET" --plot pr.svg
 echo "== stats"; $CLIENT stats
