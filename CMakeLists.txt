@@ -9,6 +9,28 @@ set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 
+# The numeric core (Gram-Schmidt sweeps, the block triangular solves, Eigen's kernels) is
+# 1.3-1.5x faster with the machine's vector units (AVX2/AVX-512 instead of SSE2).
+# "native" suits a build that runs where it is compiled (the README, CI); a portable image
+# sets e.g. -DSHAPE_ARCH=x86-64-v3 (AVX2, any x86 server since ~2015); empty = the
+# compiler's default.
+set(SHAPE_ARCH "native" CACHE STRING "CPU for -march= (native, x86-64-v3, ..., or empty)")
+if(SHAPE_ARCH)
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag("-march=${SHAPE_ARCH}" SHAPE_MARCH_WORKS)
+  if(SHAPE_MARCH_WORKS)
+    add_compile_options(-march=${SHAPE_ARCH})
+  else()
+    message(WARNING "-march=${SHAPE_ARCH} is not accepted by the compiler; building without it")
+  endif()
+endif()
+
+# Eigen never threads on its own: with FMA its kernels round differently depending on how
+# a product is split between threads, and a shape must get the same numbers whether it is
+# computed alone (a server request) or next to others (a data-set evaluation). The
+# parallel loops are the project's own, with splits that do not depend on the thread count.
+add_compile_definitions(EIGEN_DONT_PARALLELIZE)
+
 option(SHAPE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SHAPE_BUILD_BENCHMARKS "Build the benchmark commands" ON)
 
@@ -28,6 +50,11 @@ find_package(gRPC CONFIG REQUIRED)
 function(shape_warnings target)
   # -Wuse-after-free: a g++ 12 false positive inside Eigen's aligned_free.
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wno-use-after-free)
+  # -Wmaybe-uninitialized: g++ 12 flags its own AVX-512 intrinsics (_mm512_undefined_pd,
+  # GCC bug 105593) once Eigen uses them under -march=native; fixed in g++ 13.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    target_compile_options(${target} PRIVATE -Wno-maybe-uninitialized)
+  endif()
 endfunction()
 
 add_subdirectory(core)

@@ -7,6 +7,9 @@
 #include <cmath>
 #include <numeric>
 #include <random>
+#include <vector>
+
+#include <omp.h>
 
 #include "util/error.h"
 #include "util/timer.h"
@@ -25,17 +28,85 @@ Sparse shifted(const Sparse& C, const Eigen::VectorXd& M, double tau) {
   return K;
 }
 
-// W = T X, column by column in parallel (the factorization is only read).
-void applyT(const LDLT& ldlt, const Eigen::VectorXd& sqrtM, const Eigen::MatrixXd& X,
-            Eigen::MatrixXd& W) {
-  W.resize(X.rows(), X.cols());
-  const int cols = static_cast<int>(X.cols());
-#pragma omp parallel for schedule(static)
-  for (int c = 0; c < cols; ++c) {
-    const Eigen::VectorXd y = ldlt.solve(sqrtM.cwiseProduct(X.col(c)));
-    W.col(c) = sqrtM.cwiseProduct(y);
+// T = M^1/2 (C - σM)^-1 M^1/2 applied to a block of columns at once. Eigen's solve with a
+// matrix right-hand side runs column by column, reading the whole factor L once per
+// column; it is memory-bound, so streaming L once per block (the b values of a row kept
+// together) does the b solves in about the time of two.
+class BlockSolver {
+ public:
+  explicit BlockSolver(const LDLT& ldlt) {
+    const auto& L = ldlt.matrixL().nestedExpression();
+    n_ = static_cast<int>(L.cols());
+    outer_ = L.outerIndexPtr();
+    inner_ = L.innerIndexPtr();
+    value_ = L.valuePtr();
+    nnz_ = L.innerNonZeroPtr();
+    if (ldlt.permutationP().size() == n_) {
+      perm_ = ldlt.permutationP().indices();
+    } else {
+      perm_.resize(n_);
+      std::iota(perm_.data(), perm_.data() + n_, 0);
+    }
+    dinv_ = ldlt.vectorD().cwiseInverse();
   }
-}
+
+  // W(:, c0:c0+b) = T X(:, c0:c0+b).
+  void apply(const Eigen::VectorXd& sqrtM, const Eigen::Ref<const Eigen::MatrixXd>& X, Eigen::MatrixXd& W, int c0,
+             int b) const {
+    RowMajor Y(n_, b);
+    for (int i = 0; i < n_; ++i)  // Y = P (M^1/2 X), Eigen's permutation convention
+      for (int c = 0; c < b; ++c) Y(perm_[i], c) = sqrtM[i] * X(i, c0 + c);
+    double* y = Y.data();
+    std::vector<double> acc(b);
+    for (int j = 0; j < n_; ++j) {  // L z = y, column by column of L
+      const double* yj = y + static_cast<std::ptrdiff_t>(j) * b;
+      const int end = outer_[j] + (nnz_ ? nnz_[j] : outer_[j + 1] - outer_[j]);
+      for (int q = outer_[j]; q < end; ++q) {
+        double* yi = y + static_cast<std::ptrdiff_t>(inner_[q]) * b;
+        const double l = value_[q];
+        for (int c = 0; c < b; ++c) yi[c] -= l * yj[c];
+      }
+    }
+    for (int j = 0; j < n_; ++j)
+      for (int c = 0; c < b; ++c) y[static_cast<std::ptrdiff_t>(j) * b + c] *= dinv_[j];
+    for (int j = n_ - 1; j >= 0; --j) {  // Lᵀ x = z
+      double* yj = y + static_cast<std::ptrdiff_t>(j) * b;
+      for (int c = 0; c < b; ++c) acc[c] = yj[c];
+      const int end = outer_[j] + (nnz_ ? nnz_[j] : outer_[j + 1] - outer_[j]);
+      for (int q = outer_[j]; q < end; ++q) {
+        const double* yi = y + static_cast<std::ptrdiff_t>(inner_[q]) * b;
+        const double l = value_[q];
+        for (int c = 0; c < b; ++c) acc[c] -= l * yi[c];
+      }
+      for (int c = 0; c < b; ++c) yj[c] = acc[c];
+    }
+    for (int i = 0; i < n_; ++i)  // W = M^1/2 Pᵀ x
+      for (int c = 0; c < b; ++c) W(i, c0 + c) = sqrtM[i] * Y(perm_[i], c);
+  }
+
+  // W = T X; the columns split between the cores unless already inside a parallel region.
+  void apply(const Eigen::VectorXd& sqrtM, const Eigen::Ref<const Eigen::MatrixXd>& X,
+             Eigen::MatrixXd& W) const {
+    W.resize(X.rows(), X.cols());
+    const int cols = static_cast<int>(X.cols());
+    const int parts = omp_in_parallel() ? 1 : std::max(1, std::min(cols, omp_get_max_threads()));
+#pragma omp parallel for num_threads(parts) schedule(static)
+    for (int t = 0; t < parts; ++t) {
+      const int c0 = cols * t / parts, c1 = cols * (t + 1) / parts;
+      apply(sqrtM, X, W, c0, c1 - c0);
+    }
+  }
+
+ private:
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  int n_ = 0;
+  const int* outer_ = nullptr;
+  const int* inner_ = nullptr;
+  const int* nnz_ = nullptr;
+  const double* value_ = nullptr;
+  Eigen::VectorXi perm_;
+  Eigen::VectorXd dinv_;
+};
 
 // Gram-Schmidt against the first p columns of Q without a general matrix product: Eigen's
 // GEMM packs the whole n x p basis for every thin (n x b) product, which was half of the
@@ -46,12 +117,15 @@ void gramSchmidtSweep(const Eigen::MatrixXd& Q, int p, Eigen::MatrixXd& W,
                       const Eigen::MatrixXd* subtract, Eigen::MatrixXd* project, int chunk) {
   const int n = static_cast<int>(W.rows()), b = static_cast<int>(W.cols());
   const int chunks = (n + chunk - 1) / chunk;
-  if (project) *project = Eigen::MatrixXd::Zero(p, b);
-#pragma omp parallel
-  {
+  // The chunks fall into a fixed number of groups, each summed in order and the groups
+  // summed in order: the projection is the same on any number of threads.
+  constexpr int kGroups = 8;
+  const int groups = std::min(kGroups, chunks);
+  std::vector<Eigen::MatrixXd> partial(project ? groups : 0);
+#pragma omp parallel for schedule(static)
+  for (int g = 0; g < groups; ++g) {
     Eigen::MatrixXd local = Eigen::MatrixXd::Zero(project ? p : 0, b);
-#pragma omp for schedule(static) nowait
-    for (int c = 0; c < chunks; ++c) {
+    for (int c = chunks * g / groups; c < chunks * (g + 1) / groups; ++c) {
       const int r0 = c * chunk, len = std::min(chunk, n - r0);
       auto Wc = W.middleRows(r0, len);
       if (subtract)
@@ -65,10 +139,11 @@ void gramSchmidtSweep(const Eigen::MatrixXd& Q, int p, Eigen::MatrixXd& W,
           for (int col = 0; col < b; ++col) local(j, col) += q.dot(Wc.col(col));
         }
     }
-    if (project) {
-#pragma omp critical
-      *project += local;
-    }
+    if (project) partial[g] = std::move(local);
+  }
+  if (project) {
+    *project = Eigen::MatrixXd::Zero(p, b);
+    for (const auto& part : partial) *project += part;
   }
 }
 
@@ -104,11 +179,16 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
     return res;
   }
 
+  Stopwatch fsw;
   LDLT ldlt(shifted(C, M, options.sigma));
+  if (std::getenv("SHAPE_LANCZOS_PROFILE"))
+    std::fprintf(stderr, "factorize %.3f nnz(L) %ld\n", fsw.lap(),
+                 static_cast<long>(ldlt.matrixL().nestedExpression().nonZeros()));
   if (ldlt.info() != Eigen::Success)
     throw Error(ErrorCode::kNumericalFailure,
                 "the LDLT factorization of C - σM failed (is the mesh degenerate?)");
   const Eigen::VectorXd sqrtM = M.cwiseSqrt();
+  const BlockSolver solver(ldlt);
 
   Eigen::MatrixXd Q(n, pmax + b);
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(pmax + b, pmax + b);
@@ -132,7 +212,7 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
   Stopwatch sw;
   for (int j = 0;; ++j) {
     sw.lap();
-    applyT(ldlt, sqrtM, Q.middleCols(j * b, b), W);
+    solver.apply(sqrtM, Q.middleCols(j * b, b), W);
     t_apply += sw.lap();
     res.solves += b;
     // Block classical Gram-Schmidt twice ("twice is enough"). In shift-invert Lanczos the

@@ -6,7 +6,8 @@
 //   with one sparse LDLᵀ factorization of C - σM;
 // - a block Krylov space (block size b) grown without restarts, fully reorthogonalised by
 //   block classical Gram-Schmidt applied twice: matrix-matrix products, which use both cores,
-//   instead of matrix-vector ones; the b solves of a block run in parallel;
+//   instead of matrix-vector ones; the b triangular solves of a block share one pass over
+//   the factor (the solves are memory-bound, so this is about 3x faster than b passes);
 // - Rayleigh-Ritz on the projected matrix every few blocks, with the block Lanczos residual
 //   bound ‖T y - θ y‖ = ‖B_m s_m‖ to stop;
 // - a Sylvester-inertia count (negative pivots of LDLᵀ of C - τM) that proves no eigenvalue
