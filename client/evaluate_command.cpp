@@ -109,13 +109,14 @@ int runEvaluate(const EvaluateArgs& args, std::ostream& out, std::ostream& err) 
     EvaluationView view;
     view.title = ds.root + ": " + std::to_string(r.shapes) + " shapes, " +
                  std::to_string(ds.classes.size()) + " classes (" + ds.label_source + ")";
-    view.options = describeOptions(args.options);
+    view.options = describeOptions(args.options) +
+                   " query_expansion=" + std::to_string(args.options.query_expansion);
     view.shapes = r.shapes;
     view.classes = static_cast<int>(ds.classes.size());
     view.report = r.report;
     view.seconds = r.seconds;
     view.numbers = {{"cache_hits", r.cache_hits},
-                    {"vocabulary_size", r.vocabulary.size()},
+                    {"vocabulary_size", r.vocabulary.options.size},
                     {"vocabulary_s", r.vocabulary.s},
                     {"vocabulary_samples", r.vocabulary.samples}};
     view.footer = " (cache hits " + std::to_string(r.cache_hits) + "/" + std::to_string(r.shapes) + ")";

@@ -50,7 +50,7 @@ int main(int argc, char** argv) {
   describe->add_flag("--json", d.json, "Print one JSON object instead of the report");
 
   shape::EvaluateArgs ev;
-  std::string ev_descriptor = "sgws", ev_coding, ev_combine, ev_distance, ev_scales = "paper";
+  std::string ev_descriptor = shape::descriptorChannelsName(shape::RetrievalOptions()), ev_coding, ev_combine, ev_distance, ev_scales = "paper";
   bool local = false;
   auto* evaluate = app.add_subcommand(
       "evaluate", "SHREC-style retrieval evaluation of a labelled data set (NN, FT, ST, E, DCG)");
@@ -59,8 +59,14 @@ int main(int argc, char** argv) {
       ->required();
   evaluate->add_flag("--local", local, "Compute everything in this process (else use --server)");
   evaluate->add_option("--labels", ev.labels, "Label file (labels.tsv or .cla) to use");
-  evaluate->add_option("--descriptor", ev_descriptor, "Point signature: sgws, hks, wks, sihks, fsg")
-      ->default_val("sgws")->check(CLI::IsMember({"sgws", "hks", "wks", "sihks", "fsg"}));
+  evaluate->add_option("--descriptor", ev_descriptor,
+                       "Point signature: sgws, hks, wks, sihks or fsg, or several joined by + "
+                       "(late fusion: one vocabulary each, histograms side by side)")
+      ->default_val(ev_descriptor);
+  evaluate->add_option("--expand", ev.options.query_expansion,
+                       "Query expansion: also average the distances of each query's N nearest "
+                       "(0 = plain distances; through --server the server's --expand applies)")
+      ->default_val(ev.options.query_expansion)->check(CLI::Range(0, 20));
   evaluate->add_option("--R", ev.options.descriptor.sgws.resolution, "SGWS resolution R")
       ->default_val(ev.options.descriptor.sgws.resolution)->check(CLI::Range(1, 12));
   evaluate->add_option("--scales", ev_scales, "SGWS scale variant: paper or authors")
@@ -234,7 +240,7 @@ int main(int argc, char** argv) {
       return shape::runDescribe(d, std::cout, std::cerr);
     }
     if (evaluate->parsed()) {
-      ev.options.descriptor.type = shape::parseDescriptorType(ev_descriptor);
+      shape::setDescriptorChannels(ev.options, ev_descriptor);
       ev.options.descriptor.sgws.scales =
           ev_scales == "authors" ? shape::SgwsScales::kAuthors : shape::SgwsScales::kPaper;
       ev.options.coding = shape::parseCoding(ev_coding);

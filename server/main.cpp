@@ -57,6 +57,9 @@ int main(int argc, char** argv) {
       ->default_val(options.index.checks)->check(CLI::Range(1, 1000000));
   app.add_option("--candidates", options.candidates, "Index candidates re-ranked exactly")
       ->default_val(options.candidates)->check(CLI::Range(1, 1000000));
+  app.add_option("--expand", options.pipeline.query_expansion,
+                 "Query expansion: also average the distances of the query's N nearest (0 = off)")
+      ->default_val(options.pipeline.query_expansion)->check(CLI::Range(0, 20));
   app.add_flag("--keep-spectra", options.keep_spectra, "Store whole eigenvector matrices too");
   app.add_option("--token-file", token_file,
                  "File holding the token that Ingest, Delete and TrainVocabulary require "

@@ -66,7 +66,7 @@ void fillInfo(const ShapeRecord& r, bool has_histogram, v1::ShapeInfo* out) {
 
 void fillVocabulary(const VocabularyRecord& v, v1::VocabularyInfo* out) {
   out->set_id(v.id);
-  out->set_size(v.vocabulary.size());
+  out->set_size(v.vocabulary.options.size);
   out->set_dimension(v.vocabulary.dimension());
   out->set_s(v.vocabulary.s);
   out->set_samples(v.vocabulary.samples);
@@ -75,6 +75,13 @@ void fillVocabulary(const VocabularyRecord& v, v1::VocabularyInfo* out) {
   out->set_created_at(v.created_at);
   out->set_active(v.active);
   out->set_histograms(v.histograms);
+  for (const VocabularyChannel& c : v.vocabulary.channels) {
+    v1::VocabularyChannelInfo* ci = out->add_channels();
+    ci->set_words(c.words);
+    ci->set_dimension(c.dimension);
+    ci->set_s(c.s);
+    ci->set_weight(c.weight);
+  }
 }
 
 void fillIngest(const IngestResult& r, const std::string& name, v1::IngestReply* out) {

@@ -131,6 +131,15 @@ TEST(Descriptors, ParseNamesAndDimensions) {
   EXPECT_EQ(hks(b).cols(), 100);
   EXPECT_EQ(wks(b).cols(), 100);
   EXPECT_EQ(sihks(b).cols(), 6);
+  // descriptorDimension (used to split fused descriptors without a mesh) agrees.
+  for (DescriptorType t : {DescriptorType::kSgws, DescriptorType::kHks, DescriptorType::kWks,
+                           DescriptorType::kSihks}) {
+    DescriptorOptions d;
+    d.type = t;
+    d.sgws.resolution = 4;
+    d.hks.num_times = 17;
+    EXPECT_EQ(descriptorDimension(d), computeDescriptor(b, d).cols()) << descriptorTypeName(t);
+  }
   // WKS rows are convex combinations of φ_l² over the energies' normalised kernels; HKS is
   // positive.
   EXPECT_GT(hks(b).minCoeff(), 0);

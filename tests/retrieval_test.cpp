@@ -149,6 +149,119 @@ TEST(Vocabulary, SavesAndLoadsEveryOptionAndRejectsCorruptFiles) {
   EXPECT_THROW(loadVocabulary(dir.file("bad2.txt")), Error);
 }
 
+TEST(Vocabulary, FusedChannelsAreTrainedAndCodedOnTheirOwnColumns) {
+  // Channel 0 (3 columns) and channel 1 (2 columns) with different scales.
+  std::vector<Eigen::MatrixXd> desc;
+  for (unsigned s = 0; s < 3; ++s) {
+    Eigen::MatrixXd D(120, 5);
+    D.leftCols(3) = randomCodes(120, 3, 20 + s);
+    D.rightCols(2) = 50 * randomCodes(120, 2, 30 + s);
+    desc.push_back(D);
+  }
+  VocabularyOptions o;
+  o.size = 4;
+  const Vocabulary v = trainVocabulary(desc, o, {3, 2});
+  ASSERT_EQ(v.channels.size(), 2u);
+  EXPECT_EQ(v.size(), 8);
+  EXPECT_EQ(v.dimension(), 5);
+  EXPECT_EQ(v.words.block(0, 3, 4, 2).norm(), 0);  // block diagonal
+  EXPECT_EQ(v.words.block(4, 0, 4, 3).norm(), 0);
+  // Each channel is the vocabulary its columns alone would give, codes included.
+  std::vector<Eigen::MatrixXd> right;
+  for (const auto& D : desc) right.push_back(D.rightCols(2));
+  const Vocabulary alone = trainVocabulary(right, o);
+  EXPECT_EQ(v.words.block(4, 3, 4, 2), alone.words);
+  EXPECT_DOUBLE_EQ(v.channels[1].s, alone.s);
+  const Eigen::MatrixXd codes = encode(desc[0], v, Coding::kSoft);
+  EXPECT_LT((codes.rightCols(4) - encode(desc[0].rightCols(2), alone, Coding::kSoft)).norm(), 1e-12);
+  EXPECT_THROW(trainVocabulary(desc, o, {3, 3}), Error);  // channels wider than the descriptor
+  // Channels survive the file and their text form; malformed text is refused.
+  Vocabulary w = v;
+  w.channels[1].weight = 0.3125;
+  test::TempDir dir("fused");
+  saveVocabulary(dir.file("v.txt"), w);
+  const Vocabulary back = loadVocabulary(dir.file("v.txt"));
+  ASSERT_EQ(back.channels.size(), 2u);
+  EXPECT_EQ(back.channels[1].weight, 0.3125);
+  EXPECT_EQ(back.channels[1].s, w.channels[1].s);
+  EXPECT_EQ(channelsFromString(channelsToString(w.channels))[0].dimension, 3);
+  EXPECT_TRUE(channelsFromString("").empty());
+  EXPECT_THROW(channelsFromString("4:3:0.5"), Error);
+  EXPECT_THROW(channelsFromString("4:3:0.5:-1"), Error);
+}
+
+TEST(Pyramid, FusedChannelsAddTheirWeightedDistancesAndFlipTogether) {
+  const int n = 131, K0 = 5, K1 = 3, L = 2;
+  const Eigen::VectorXd pa = Eigen::VectorXd::Random(n), pb = Eigen::VectorXd::Random(n);
+  Vocabulary v;  // codes are taken as given: a vocabulary whose descriptors are its codes
+  v.words = Eigen::MatrixXd::Identity(K0 + K1, K0 + K1);
+  v.options.normalize_rows = false;
+  v.channels = {{K0, K0, 1.0, 0.7}, {K1, K1, 1.0, 1.9}};
+  const Eigen::MatrixXd da = randomCodes(n, K0 + K1, 41), db = randomCodes(n, K0 + K1, 42);
+  PyramidOptions o;
+  o.levels = L;
+  o.distance = HistogramDistance::kChi2;
+  o.combine = Combine::kSum;
+  const Eigen::VectorXd A = pyramidOf(da, pa, nullptr, v, Coding::kHard, L),
+                        B = pyramidOf(db, pb, nullptr, v, Coding::kHard, L),
+                        Bf = pyramidOf(db, -pb, nullptr, v, Coding::kHard, L);
+  EXPECT_EQ(A.size(), pyramidLength(K0 + K1, L));
+  EXPECT_NEAR(pyramidDistance(A, B, K0 + K1, o), pyramidDistance(A, Bf, K0 + K1, o), 1e-12);
+  // Level 0 (no flip): χ² of the fused vector = Σ_c weight_c χ²_c of each channel's own.
+  const Eigen::MatrixXd ca = encode(da, v, Coding::kHard), cb = encode(db, v, Coding::kHard);
+  double expected = 0;
+  int c0 = 0;
+  for (const VocabularyChannel& ch : v.channels) {
+    const Eigen::VectorXd a = buildPyramid(ca.middleCols(c0, ch.words), pa, 0),
+                          b = buildPyramid(cb.middleCols(c0, ch.words), pb, 0);
+    expected += ch.weight * vectorDistance(a, b, HistogramDistance::kChi2);
+    c0 += ch.words;
+  }
+  o.levels = 0;
+  const Eigen::VectorXd A0 = pyramidOf(da, pa, nullptr, v, Coding::kHard, 0),
+                        B0 = pyramidOf(db, pb, nullptr, v, Coding::kHard, 0);
+  EXPECT_NEAR(pyramidDistance(A0, B0, K0 + K1, o), expected, 1e-12);
+}
+
+TEST(Retrieval, QueryExpansionAveragesTheNearestNeighboursRows) {
+  // Four shapes; 0's nearest is 1, 1's is 0, 2's is 3, 3's is 2 (D(2,3) = 1 < D(2,1) = 4).
+  Eigen::MatrixXd D(4, 4);
+  D << 0, 1, 5, 6,
+       1, 0, 4, 7,
+       5, 4, 0, 1,
+       6, 7, 1, 0;
+  EXPECT_EQ(expandQueries(D, 0), D);
+  const Eigen::MatrixXd E = expandQueries(D, 1);
+  // Row 0: (D(0,·) + D(1,·)) / 2 = (0.5, 0.5, 4.5, 6.5), diagonal 0.
+  EXPECT_DOUBLE_EQ(E(0, 1), 0.5);
+  EXPECT_DOUBLE_EQ(E(0, 2), 4.5);
+  EXPECT_DOUBLE_EQ(E(0, 3), 6.5);
+  EXPECT_DOUBLE_EQ(E(0, 0), 0);
+  // Row 2: (D(2,·) + D(3,·)) / 2 = (5.5, 5.5, 0.5, 0.5).
+  EXPECT_DOUBLE_EQ(E(2, 0), 5.5);
+  EXPECT_DOUBLE_EQ(E(2, 1), 5.5);
+  EXPECT_DOUBLE_EQ(E(2, 3), 0.5);
+  // m = 2 for query 0: its two nearest are 1 and 2: (0+1+5, 1+0+4, 5+4+0, 6+7+1) / 3.
+  const Eigen::MatrixXd F = expandQueries(D, 2);
+  EXPECT_DOUBLE_EQ(F(0, 1), 5.0 / 3);
+  EXPECT_DOUBLE_EQ(F(0, 3), 14.0 / 3);
+}
+
+TEST(Retrieval, DescriptorChannelsParse) {
+  RetrievalOptions o;
+  EXPECT_EQ(descriptorChannelsName(o), "sgws+sihks");  // the default fuses SIHKS
+  setDescriptorChannels(o, "wks");
+  EXPECT_EQ(o.descriptor.type, DescriptorType::kWks);
+  EXPECT_TRUE(o.fused.empty());
+  setDescriptorChannels(o, "hks+sgws+wks");
+  EXPECT_EQ(descriptorChannelsName(o), "hks+sgws+wks");
+  o.descriptor.sgws.resolution = 2;
+  EXPECT_EQ(channelDimensions(o), (std::vector<int>{100, 5, 100}));
+  EXPECT_THROW(setDescriptorChannels(o, "sgws+sgws"), Error);
+  EXPECT_THROW(setDescriptorChannels(o, "sgws+fsg"), Error);
+  EXPECT_THROW(setDescriptorChannels(o, "sgws+"), Error);
+}
+
 TEST(Evaluation, SyntheticArticulatedSetIsRetrievedPerfectly) {
   test::TempDir dir("articulated");
   std::string labels, cla;

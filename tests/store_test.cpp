@@ -132,6 +132,20 @@ TEST(Store, VocabulariesAreVersionedAndAFailedWriteLeavesNothing) {
   EXPECT_EQ(back.pyramid.distance, HistogramDistance::kL1);
   EXPECT_EQ(back.histograms, 1);
   EXPECT_EQ(store.histograms(v1)[0].second, Eigen::VectorXd::Constant(28, 0.5));
+  EXPECT_TRUE(back.vocabulary.channels.empty());
+
+  // A fused vocabulary (2 channels of 2 words) keeps its channels and its per-channel size.
+  VocabularyRecord f = someVocabulary(4, 3);
+  f.vocabulary.options.size = 2;
+  f.vocabulary.channels = {{2, 2, 0.25, 1.5}, {2, 1, 0.125, 0.5}};
+  const int64_t v3 = store.insertVocabulary(f, {}, false);
+  const VocabularyRecord fb = store.getVocabulary(v3);
+  ASSERT_EQ(fb.vocabulary.channels.size(), 2u);
+  EXPECT_EQ(fb.vocabulary.channels[1].s, 0.125);
+  EXPECT_EQ(fb.vocabulary.channels[0].weight, 1.5);
+  EXPECT_EQ(fb.vocabulary.options.size, 2);
+  EXPECT_EQ(fb.vocabulary.size(), 4);
+  EXPECT_EQ(fb.vocabulary.words, f.vocabulary.words);
 
   // A histogram for a shape that does not exist breaks a foreign key: the whole
   // vocabulary insert rolls back.

@@ -19,11 +19,58 @@ Eigen::MatrixXd normalizeRows(const Eigen::MatrixXd& X) {
   return Y;
 }
 
+namespace {
+
+// Channel c of a fused vocabulary as a vocabulary of its own.
+Vocabulary channelVocabulary(const Vocabulary& v, int c) {
+  int r0 = 0, c0 = 0;
+  for (int i = 0; i < c; ++i) r0 += v.channels[i].words, c0 += v.channels[i].dimension;
+  Vocabulary sub;
+  sub.words = v.words.block(r0, c0, v.channels[c].words, v.channels[c].dimension);
+  sub.s = v.channels[c].s;
+  sub.options = v.options;
+  return sub;
+}
+
+}  // namespace
+
 Vocabulary trainVocabulary(const std::vector<Eigen::MatrixXd>& descriptors,
-                           const VocabularyOptions& options) {
+                           const VocabularyOptions& options,
+                           const std::vector<int>& channel_dimensions) {
   if (descriptors.empty())
     throw Error(ErrorCode::kInvalidArgument, "a vocabulary needs at least one training shape");
   const Eigen::Index d = descriptors[0].cols();
+  if (channel_dimensions.size() >= 2) {
+    int width = 0;
+    for (int c : channel_dimensions) width += c;
+    if (width != d)
+      throw Error(ErrorCode::kInvalidArgument,
+                  "descriptor channels of " + std::to_string(width) + " columns for a width of " +
+                      std::to_string(d));
+    Vocabulary v;
+    v.options = options;
+    const int C = static_cast<int>(channel_dimensions.size());
+    v.words = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(C) * options.size, d);
+    int c0 = 0;
+    for (int c = 0; c < C; ++c) {
+      std::vector<Eigen::MatrixXd> part;
+      part.reserve(descriptors.size());
+      for (const auto& D : descriptors) {
+        if (D.cols() != d)
+          throw Error(ErrorCode::kInvalidArgument, "training descriptors have different widths");
+        part.push_back(D.middleCols(c0, channel_dimensions[c]));
+      }
+      const Vocabulary sub = trainVocabulary(part, options);
+      v.words.block(static_cast<Eigen::Index>(c) * options.size, c0, options.size,
+                    channel_dimensions[c]) = sub.words;
+      v.channels.push_back({options.size, channel_dimensions[c], sub.s, 1.0});
+      v.samples = sub.samples;
+      v.inertia += sub.inertia;
+      c0 += channel_dimensions[c];
+    }
+    v.s = v.channels[0].s;
+    return v;
+  }
   const int per_shape =
       std::max(1, options.max_samples / static_cast<int>(descriptors.size()));
   std::vector<Eigen::Index> counts;
@@ -64,6 +111,23 @@ Vocabulary trainVocabulary(const std::vector<Eigen::MatrixXd>& descriptors,
 
 Eigen::MatrixXd encode(const Eigen::MatrixXd& descriptors, const Vocabulary& vocabulary,
                        Coding coding) {
+  if (vocabulary.channels.size() >= 2) {
+    if (descriptors.cols() != vocabulary.dimension())
+      throw Error(ErrorCode::kInvalidArgument,
+                  "descriptor width " + std::to_string(descriptors.cols()) +
+                      " does not match the vocabulary's " +
+                      std::to_string(vocabulary.dimension()));
+    Eigen::MatrixXd codes(descriptors.rows(), vocabulary.size());
+    int r0 = 0, c0 = 0;
+    for (int c = 0; c < static_cast<int>(vocabulary.channels.size()); ++c) {
+      const VocabularyChannel& ch = vocabulary.channels[c];
+      codes.middleCols(r0, ch.words) =
+          encode(descriptors.middleCols(c0, ch.dimension), channelVocabulary(vocabulary, c), coding);
+      r0 += ch.words;
+      c0 += ch.dimension;
+    }
+    return codes;
+  }
   const Eigen::MatrixXd normalized =
       vocabulary.options.normalize_rows ? normalizeRows(descriptors) : descriptors;
   if (normalized.cols() != vocabulary.dimension())
@@ -98,6 +162,32 @@ Eigen::MatrixXd encode(const Eigen::MatrixXd& descriptors, const Vocabulary& voc
   return codes;
 }
 
+std::string channelsToString(const std::vector<VocabularyChannel>& channels) {
+  std::ostringstream o;
+  o.precision(17);
+  for (size_t i = 0; i < channels.size(); ++i)
+    o << (i ? ";" : "") << channels[i].words << ':' << channels[i].dimension << ':'
+      << channels[i].s << ':' << channels[i].weight;
+  return o.str();
+}
+
+std::vector<VocabularyChannel> channelsFromString(const std::string& text) {
+  std::vector<VocabularyChannel> out;
+  std::istringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ';')) {
+    VocabularyChannel ch;
+    char a = 0, b = 0, c = 0;
+    std::istringstream is(item);
+    if (!(is >> ch.words >> a >> ch.dimension >> b >> ch.s >> c >> ch.weight) || a != ':' ||
+        b != ':' || c != ':' || ch.words < 1 || ch.dimension < 1 || !(ch.s > 0) ||
+        !(ch.weight > 0) || !std::isfinite(ch.weight))
+      throw Error(ErrorCode::kInvalidArgument, "malformed vocabulary channel '" + item + "'");
+    out.push_back(ch);
+  }
+  return out;
+}
+
 Coding parseCoding(const std::string& name) {
   if (name == "hard") return Coding::kHard;
   if (name == "soft") return Coding::kSoft;
@@ -123,7 +213,8 @@ void saveVocabulary(const std::string& path, const Vocabulary& v) {
     << "size " << v.options.size << "\nrestarts " << v.options.restarts << "\nmax_iterations "
     << v.options.max_iterations << "\nmax_samples " << v.options.max_samples << "\nseed "
     << v.options.seed << "\nnormalize_rows " << v.options.normalize_rows << "\nsamples " << v.samples << "\ninertia " << v.inertia << "\ns " << v.s
-    << "\ndescriptor " << v.descriptor << "\nwords " << v.words.rows() << ' ' << v.words.cols()
+    << "\ndescriptor " << v.descriptor << "\nchannels " << channelsToString(v.channels)
+    << "\nwords " << v.words.rows() << ' ' << v.words.cols()
     << '\n';
   for (Eigen::Index i = 0; i < v.words.rows(); ++i) {
     for (Eigen::Index j = 0; j < v.words.cols(); ++j) o << (j ? " " : "") << v.words(i, j);
@@ -155,6 +246,15 @@ Vocabulary loadVocabulary(const std::string& path) {
     else if (key == "s") ls >> v.s;
     else if (key == "descriptor") {
       std::getline(ls >> std::ws, v.descriptor);
+      continue;
+    } else if (key == "channels") {
+      std::string text;
+      std::getline(ls >> std::ws, text);
+      try {
+        v.channels = channelsFromString(text);
+      } catch (const Error& e) {
+        throw bad(e.what());
+      }
       continue;
     }
     else if (key == "words") {

@@ -24,6 +24,15 @@ struct VocabularyOptions {
                                // (SPEC §3); false keeps the signature's magnitude
 };
 
+// One descriptor channel of a fused vocabulary: its own words over its own columns of the
+// descriptor, its own kernel-codebook scale, and the weight of its histograms.
+struct VocabularyChannel {
+  int words = 0;      // words of this channel (options.size)
+  int dimension = 0;  // descriptor columns of this channel
+  double s = 0;       // its kernel-codebook scale
+  double weight = 1;  // its histograms are multiplied by this (see pipeline's calibration)
+};
+
 struct Vocabulary {
   Eigen::MatrixXd words;     // size by d, in the space of row-L2-normalized descriptors
   double s = 0;              // kernel-codebook scale: 2 x median distance to the nearest word
@@ -31,6 +40,10 @@ struct Vocabulary {
   std::string descriptor;    // description of the descriptor it was trained on (free text)
   int samples = 0;           // descriptors it was trained on
   double inertia = 0;        // k-means inertia of the winning run
+  // Empty for one descriptor. With several (descriptor columns side by side), one entry
+  // each: `words` is then block-diagonal (channel c's words over channel c's columns),
+  // `s` is channel 0's, and codes come out channel after channel.
+  std::vector<VocabularyChannel> channels;
 
   int size() const { return static_cast<int>(words.rows()); }
   int dimension() const { return static_cast<int>(words.cols()); }
@@ -40,11 +53,19 @@ struct Vocabulary {
 Eigen::MatrixXd normalizeRows(const Eigen::MatrixXd& X);
 
 // Trains on the rows of each shape's descriptor matrix (all of the same width); rows are
-// L2-normalized here when options.normalize_rows. Throws Error(kInvalidArgument) for empty input or mismatched widths.
+// L2-normalized here when options.normalize_rows. `channel_dimensions` (two or more, summing
+// to the width) trains one vocabulary of options.size words per column block, each
+// normalized on its own. Throws Error(kInvalidArgument) for empty input or mismatched widths.
 Vocabulary trainVocabulary(const std::vector<Eigen::MatrixXd>& descriptors,
-                           const VocabularyOptions& options = {});
+                           const VocabularyOptions& options = {},
+                           const std::vector<int>& channel_dimensions = {});
 
-// #V by size codes of a shape's raw descriptors (normalized here as the vocabulary was).
+// "words:dimension:s:weight;..." at full precision, and back (empty for one channel).
+std::string channelsToString(const std::vector<VocabularyChannel>& channels);
+std::vector<VocabularyChannel> channelsFromString(const std::string& text);
+
+// #V by size codes of a shape's raw descriptors (normalized here as the vocabulary was;
+// per channel, each channel's codes in its own block of columns).
 Eigen::MatrixXd encode(const Eigen::MatrixXd& descriptors, const Vocabulary& vocabulary,
                        Coding coding);
 

@@ -29,8 +29,8 @@ RetrievalOptions Collection::optionsOf(const RetrievalOptions& base, const Vocab
 }
 
 Eigen::VectorXd Collection::pyramidOf(const ShapeFeatures& f, const VocabularyRecord& v) {
-  const Eigen::MatrixXd codes = encode(f.descriptor, v.vocabulary, v.coding);
-  return buildPyramid(codes, f.phi2, v.pyramid.levels, v.area_weighted ? &f.mass : nullptr);
+  return shape::pyramidOf(f.descriptor, f.phi2, v.area_weighted ? &f.mass : nullptr, v.vocabulary,
+                         v.coding, v.pyramid.levels);
 }
 
 Collection::Collection(const std::string& db_path, CollectionOptions options)
@@ -251,15 +251,35 @@ QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int 
     scored.push_back({id, pyramidDistance(query, it->second.pyramid, words, p)});
   }
   out.candidates = static_cast<int>(scored.size());
+  auto before = [](const Scored& a, const Scored& b) {
+    return a.d < b.d || (a.d == b.d && a.id < b.id);
+  };
+  // Query expansion (RetrievalOptions::query_expansion): the mean of the query's distances
+  // and those of its m nearest candidates, over the same candidates.
+  const size_t m = std::min<size_t>(static_cast<size_t>(std::max(0, options_.pipeline.query_expansion)),
+                                    scored.size());
+  std::vector<const Eigen::VectorXd*> near;
+  if (m > 0) {
+    std::partial_sort(scored.begin(), scored.begin() + static_cast<long>(m), scored.end(), before);
+    for (size_t i = 0; i < m; ++i) near.push_back(&entries_.at(scored[i].id).pyramid);
+    for (Scored& s : scored) {
+      const Eigen::VectorXd& x = entries_.at(s.id).pyramid;
+      double sum = s.d;
+      for (const Eigen::VectorXd* n : near) sum += pyramidDistance(*n, x, words, p);
+      s.d = sum / static_cast<double>(m + 1);
+    }
+  }
   const size_t k = std::min<size_t>(static_cast<size_t>(top_k), scored.size());
-  std::partial_sort(scored.begin(), scored.begin() + static_cast<long>(k), scored.end(),
-                    [](const Scored& a, const Scored& b) {
-                      return a.d < b.d || (a.d == b.d && a.id < b.id);
-                    });
+  std::partial_sort(scored.begin(), scored.begin() + static_cast<long>(k), scored.end(), before);
   for (size_t r = 0; r < k; ++r) {
     const Entry& e = entries_.at(scored[r].id);
-    out.matches.push_back({scored[r].id, e.name, e.label, scored[r].d,
-                           levelDistances(query, e.pyramid, words, p)});
+    std::vector<double> levels = levelDistances(query, e.pyramid, words, p);
+    for (const Eigen::VectorXd* n : near) {
+      const std::vector<double> more = levelDistances(*n, e.pyramid, words, p);
+      for (size_t l = 0; l < levels.size(); ++l) levels[l] += more[l];
+    }
+    for (double& l : levels) l /= static_cast<double>(near.size() + 1);
+    out.matches.push_back({scored[r].id, e.name, e.label, scored[r].d, std::move(levels)});
   }
   out.seconds = watch.lap();
   return out;
@@ -377,15 +397,12 @@ VocabularyRecord Collection::train(const TrainParams& params, const CancelFn& ca
     catalog = store_->catalog();
     std::map<int64_t, std::string> hash_of;
     for (const ShapeRecord& r : catalog) hash_of[r.id] = r.content_hash;
-    std::vector<Eigen::MatrixXd> descriptors;
-    std::vector<std::string> hashes;
-    descriptors.reserve(features.size());
-    for (const auto& [id, f] : features) {
-      descriptors.push_back(f.descriptor);
-      hashes.push_back(hash_of[id]);
-    }
+    std::vector<TrainingShape> training;
+    training.reserve(features.size());
+    for (const auto& [id, f] : features)
+      training.push_back({&f.descriptor, &f.phi2, &f.mass, hash_of[id]});
     check_cancel();
-    rec.vocabulary = trainInHashOrder(descriptors, hashes, o.vocabulary);
+    rec.vocabulary = trainInHashOrder(training, o);
     rec.vocabulary.descriptor = describeOptions(o);
     rec.coding = o.coding;
     rec.pyramid = o.pyramid;
@@ -427,7 +444,8 @@ CollectionStats Collection::stats() {
   s.vocabularies = store_->countVocabularies();
   s.database_bytes = store_->fileBytes();
   s.schema_version = store_->schemaVersion();
-  s.defaults = describeOptions(options_.pipeline);
+  s.defaults = describeOptions(options_.pipeline) +
+               " query_expansion=" + std::to_string(options_.pipeline.query_expansion);
   s.features = describeFeatureOptions(options_.pipeline);
   std::shared_lock<std::shared_mutex> lock(state_);
   s.active = active_;
@@ -462,7 +480,9 @@ CollectionEvaluation Collection::evaluate(const CancelFn& cancelled) {
                 "evaluation needs at least two labelled shapes; ingest them with labels");
   if (cancelled && cancelled()) throw Error(ErrorCode::kCancelled, "evaluation was cancelled");
   CollectionEvaluation out;
-  const Eigen::MatrixXd D = distanceMatrix(pyramids, active_->vocabulary.size(), active_->pyramid);
+  const Eigen::MatrixXd D =
+      expandQueries(distanceMatrix(pyramids, active_->vocabulary.size(), active_->pyramid),
+                    options_.pipeline.query_expansion);
   out.report = evaluateRetrieval(D, labels, classes);
   out.shapes = static_cast<int>(pyramids.size());
   out.vocabulary_id = active_->id;

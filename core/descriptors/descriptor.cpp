@@ -25,6 +25,17 @@ const char* descriptorTypeName(DescriptorType type) {
   return "sgws";
 }
 
+int descriptorDimension(const DescriptorOptions& options) {
+  switch (options.type) {
+    case DescriptorType::kSgws: return sgwsDimension(options.sgws);
+    case DescriptorType::kHks: return options.hks.num_times;
+    case DescriptorType::kWks: return options.wks.num_energies;
+    case DescriptorType::kSihks: return options.sihks.num_frequencies;
+    case DescriptorType::kFsg: break;
+  }
+  throw Error(ErrorCode::kInvalidArgument, "the fsg descriptor's width depends on its scales");
+}
+
 Eigen::MatrixXd computeDescriptor(const Eigenbasis& basis, const DescriptorOptions& options) {
   switch (options.type) {
     case DescriptorType::kSgws: return sgws(basis, options.sgws);

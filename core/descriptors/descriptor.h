@@ -27,6 +27,9 @@ struct DescriptorOptions {
 DescriptorType parseDescriptorType(const std::string& name);
 const char* descriptorTypeName(DescriptorType type);
 
+// d, the width of computeDescriptor()'s result (not defined for kFsg: throws).
+int descriptorDimension(const DescriptorOptions& options);
+
 // #V by d signature of the chosen type.
 Eigen::MatrixXd computeDescriptor(const Eigenbasis& basis, const DescriptorOptions& options);
 

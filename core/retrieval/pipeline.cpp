@@ -18,8 +18,11 @@ std::string describeOptions(const RetrievalOptions& o) {
   std::ostringstream s;
   s << "faces=" << o.prepare.target_faces << " k=" << o.eigen.k << " k_fraction=" << o.k_fraction
     << " mass=" << (o.eigen.mass == MassType::kBarycentric ? "barycentric" : "voronoi")
-    << " descriptor=" << descriptorTypeName(o.descriptor.type);
-  if (o.descriptor.type == DescriptorType::kSgws)
+    << " descriptor=" << descriptorChannelsName(o);
+  auto uses = [&](DescriptorType t) {
+    return o.descriptor.type == t || std::find(o.fused.begin(), o.fused.end(), t) != o.fused.end();
+  };
+  if (uses(DescriptorType::kSgws))
     s << " R=" << o.descriptor.sgws.resolution
       << " scales=" << (o.descriptor.sgws.scales == SgwsScales::kPaper ? "paper" : "authors")
       << " dedup=" << o.descriptor.sgws.drop_duplicates;
@@ -78,32 +81,127 @@ Eigenbasis spectrumOf(const std::string& bytes, const std::string& path,
   }
 }
 
+std::string descriptorChannelsName(const RetrievalOptions& options) {
+  std::string name = descriptorTypeName(options.descriptor.type);
+  for (DescriptorType t : options.fused) name += std::string("+") + descriptorTypeName(t);
+  return name;
+}
+
+void setDescriptorChannels(RetrievalOptions& options, const std::string& names) {
+  std::vector<DescriptorType> types;
+  size_t start = 0;
+  while (true) {
+    const size_t plus = names.find('+', start);
+    const DescriptorType t = parseDescriptorType(names.substr(start, plus - start));
+    if (std::find(types.begin(), types.end(), t) != types.end())
+      throw Error(ErrorCode::kInvalidArgument, "descriptor '" + names + "' names one twice");
+    types.push_back(t);
+    if (plus == std::string::npos) break;
+    start = plus + 1;
+  }
+  if (types.size() > 1 && std::find(types.begin(), types.end(), DescriptorType::kFsg) != types.end())
+    throw Error(ErrorCode::kInvalidArgument, "fsg cannot be fused with other descriptors");
+  options.descriptor.type = types[0];
+  options.fused.assign(types.begin() + 1, types.end());
+}
+
+std::vector<int> channelDimensions(const RetrievalOptions& options) {
+  if (options.descriptor.type == DescriptorType::kFsg) return {};
+  std::vector<int> dims{descriptorDimension(options.descriptor)};
+  for (DescriptorType t : options.fused) {
+    DescriptorOptions d = options.descriptor;
+    d.type = t;
+    dims.push_back(descriptorDimension(d));
+  }
+  return dims;
+}
+
 Eigen::MatrixXd pointDescriptor(const Eigenbasis& basis, const RetrievalOptions& options) {
   if (options.descriptor.type == DescriptorType::kFsg) return fsgDescriptor(basis, options.fsg);
-  return computeDescriptor(basis, options.descriptor);
+  Eigen::MatrixXd first = computeDescriptor(basis, options.descriptor);
+  if (options.fused.empty()) return first;
+  std::vector<Eigen::MatrixXd> parts;
+  Eigen::Index width = first.cols();
+  for (DescriptorType t : options.fused) {
+    DescriptorOptions d = options.descriptor;
+    d.type = t;
+    parts.push_back(computeDescriptor(basis, d));
+    width += parts.back().cols();
+  }
+  Eigen::MatrixXd all(first.rows(), width);
+  all.leftCols(first.cols()) = first;
+  Eigen::Index c0 = first.cols();
+  for (const auto& p : parts) {
+    all.middleCols(c0, p.cols()) = p;
+    c0 += p.cols();
+  }
+  return all;
+}
+
+Eigen::VectorXd pyramidOf(const Eigen::MatrixXd& descriptor, const Eigen::VectorXd& phi2,
+                          const Eigen::VectorXd* mass, const Vocabulary& vocabulary,
+                          Coding coding, int levels) {
+  const Eigen::MatrixXd codes = encode(descriptor, vocabulary, coding);
+  if (vocabulary.channels.size() < 2) return buildPyramid(codes, phi2, levels, mass);
+  const int words = vocabulary.size(), partitions = (1 << (levels + 1)) - 1;
+  Eigen::VectorXd out(static_cast<Eigen::Index>(words) * partitions);
+  int r0 = 0;
+  for (const VocabularyChannel& ch : vocabulary.channels) {
+    const Eigen::VectorXd p = buildPyramid(codes.middleCols(r0, ch.words), phi2, levels, mass);
+    for (int q = 0; q < partitions; ++q)
+      out.segment(static_cast<Eigen::Index>(q) * words + r0, ch.words) =
+          ch.weight * p.segment(static_cast<Eigen::Index>(q) * ch.words, ch.words);
+    r0 += ch.words;
+  }
+  return out;
 }
 
 Eigen::VectorXd shapePyramid(const Eigenbasis& basis, const Eigen::MatrixXd& descriptor,
                              const Vocabulary& vocabulary, const RetrievalOptions& options) {
-  const Eigen::MatrixXd codes = encode(descriptor, vocabulary, options.coding);
-  return buildPyramid(codes, secondEigenvector(basis), options.pyramid.levels,
-                      options.area_weighted ? &basis.mass : nullptr);
+  return pyramidOf(descriptor, secondEigenvector(basis), options.area_weighted ? &basis.mass : nullptr,
+                   vocabulary, options.coding, options.pyramid.levels);
 }
 
-Vocabulary trainInHashOrder(const std::vector<Eigen::MatrixXd>& descriptors,
-                            const std::vector<std::string>& content_hashes,
-                            const VocabularyOptions& options) {
-  if (descriptors.size() != content_hashes.size())
-    throw Error(ErrorCode::kInternal, "trainInHashOrder: one hash per shape is needed");
-  std::vector<size_t> order(descriptors.size());
+Vocabulary trainInHashOrder(const std::vector<TrainingShape>& shapes,
+                            const RetrievalOptions& options) {
+  std::vector<size_t> order(shapes.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;
   std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-    return content_hashes[a] < content_hashes[b];
+    return shapes[a].content_hash < shapes[b].content_hash;
   });
   std::vector<Eigen::MatrixXd> sorted;
   sorted.reserve(order.size());
-  for (size_t i : order) sorted.push_back(descriptors[i]);
-  return trainVocabulary(sorted, options);
+  for (size_t i : order) sorted.push_back(*shapes[i].descriptor);
+  Vocabulary v = trainVocabulary(sorted, options.vocabulary, channelDimensions(options));
+  if (v.channels.size() < 2) return v;
+
+  // Channel weights: the channels' pyramids alone (weight 1), mean distance over the pairs
+  // of the first shapes in hash order.
+  constexpr size_t kCalibrationShapes = 200;
+  const size_t S = std::min(order.size(), kCalibrationShapes);
+  const int C = static_cast<int>(v.channels.size());
+  std::vector<std::vector<Eigen::VectorXd>> pyr(C, std::vector<Eigen::VectorXd>(S));
+#pragma omp parallel for schedule(dynamic, 4)
+  for (int i = 0; i < static_cast<int>(S); ++i) {
+    const TrainingShape& t = shapes[order[i]];
+    const Eigen::MatrixXd codes = encode(*t.descriptor, v, options.coding);
+    int r0 = 0;
+    for (int c = 0; c < C; ++c) {
+      pyr[c][i] = buildPyramid(codes.middleCols(r0, v.channels[c].words), *t.phi2,
+                               options.pyramid.levels, options.area_weighted ? t.mass : nullptr);
+      r0 += v.channels[c].words;
+    }
+  }
+  std::vector<double> mean(C, 0.0);
+  for (int c = 0; c < C; ++c) {
+    const Eigen::MatrixXd D = distanceMatrix(pyr[c], v.channels[c].words, options.pyramid);
+    mean[c] = S > 1 ? D.sum() / (static_cast<double>(S) * (S - 1)) : 0.0;
+  }
+  double overall = 0;
+  for (double m : mean) overall += m / C;
+  for (int c = 0; c < C; ++c)
+    v.channels[c].weight = mean[c] > 0 && overall > 0 ? overall / mean[c] : 1.0;
+  return v;
 }
 
 Eigen::MatrixXd distanceMatrix(const std::vector<Eigen::VectorXd>& pyramids, int words,
@@ -116,6 +214,22 @@ Eigen::MatrixXd distanceMatrix(const std::vector<Eigen::VectorXd>& pyramids, int
   for (int i = 0; i < N; ++i)
     for (int j = 0; j < i; ++j) D(i, j) = D(j, i);
   return D;
+}
+
+Eigen::MatrixXd expandQueries(const Eigen::MatrixXd& D, int m) {
+  const int N = static_cast<int>(D.rows());
+  if (m <= 0 || N < 2) return D;
+  m = std::min(m, N - 1);
+  Eigen::MatrixXd E(N, N);
+#pragma omp parallel for schedule(dynamic, 8)
+  for (int q = 0; q < N; ++q) {
+    const std::vector<int> ranked = rankQuery(D, q);
+    Eigen::RowVectorXd acc = D.row(q);
+    for (int i = 0; i < m; ++i) acc += D.row(ranked[i]);
+    E.row(q) = acc / (m + 1);
+    E(q, q) = 0;
+  }
+  return E;
 }
 
 EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions& options,
@@ -159,7 +273,13 @@ EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions&
   res.seconds["descriptors"] = watch.lap();
   if (progress) progress("descriptors", N, N);
 
-  res.vocabulary = trainInHashOrder(desc, hashes, options.vocabulary);
+  std::vector<Eigen::VectorXd> phi2(N);
+  std::vector<TrainingShape> training(N);
+  for (int i = 0; i < N; ++i) {
+    phi2[i] = secondEigenvector(bases[i]);
+    training[i] = {&desc[i], &phi2[i], &bases[i].mass, hashes[i]};
+  }
+  res.vocabulary = trainInHashOrder(training, options);
   res.vocabulary.descriptor = describeOptions(options);
   res.seconds["vocabulary"] = watch.lap();
   if (progress) progress("vocabulary", 1, 1);
@@ -170,7 +290,8 @@ EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions&
   res.seconds["histograms"] = watch.lap();
   if (progress) progress("histograms", N, N);
 
-  res.distances = distanceMatrix(pyramids, res.vocabulary.size(), options.pyramid);
+  res.distances = expandQueries(distanceMatrix(pyramids, res.vocabulary.size(), options.pyramid),
+                                options.query_expansion);
   res.seconds["distances"] = watch.lap();
 
   std::vector<int> labels(N);

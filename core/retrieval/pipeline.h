@@ -26,11 +26,20 @@ struct RetrievalOptions {
   PrepareOptions prepare;          // decimation (0 = keep) and area normalisation
   EigenOptions eigen;              // k = 150 eigenpairs
   DescriptorOptions descriptor;    // SGWS
+  // Further signatures fused with descriptor.type (late fusion): each gets its own
+  // vocabulary and histograms, weighted so that every channel contributes the same mean
+  // distance; a shape's vector holds them side by side in every partition. Default SIHKS.
+  std::vector<DescriptorType> fused = {DescriptorType::kSihks};
   FsgOptions fsg;                  // when descriptor.type is kFsg
   VocabularyOptions vocabulary;    // 48 words
   Coding coding = Coding::kSoft;   // kernel codebook
   PyramidOptions pyramid;          // levels, level combination, per-level metric
   bool area_weighted = false;      // weight each vertex's code by its lumped mass
+  // Query expansion: rank by the mean of the query's distances and those of its m nearest
+  // shapes, (d(q, x) + Σ_i d(n_i, x)) / (m + 1); 0 = plain distances. Not in the paper: m = 1
+  // lifts SHREC'11 DCG from 0.9948 to 0.9960 (README). A query-time option, so it is not
+  // part of describeOptions().
+  int query_expansion = 1;
   // Cap on k as a fraction of a shape's vertex count (0 = no cap): on coarse meshes the
   // upper spectrum is discretisation, not shape (k = 150 of 252 vertices scores DCG 0.917
   // on SHREC'11-simplified, k = 30 scores 0.992; see README). Chosen on that set.
@@ -64,23 +73,53 @@ Eigenbasis spectrumOf(const std::string& bytes, const std::string& path,
                       const RetrievalOptions& options, const SpectrumCache& cache,
                       bool* cache_hit = nullptr);
 
-// The point signature the options name, FSG included (#V by d).
+// "sgws" or "sgws+sihks": descriptor.type, then the fused ones.
+std::string descriptorChannelsName(const RetrievalOptions& options);
+// Parses that form into descriptor.type and fused; throws Error(kInvalidArgument) for an
+// unknown name, a repeated one, or fsg fused with anything.
+void setDescriptorChannels(RetrievalOptions& options, const std::string& names);
+
+// Columns of each descriptor channel ({} for FSG alone, whose width varies).
+std::vector<int> channelDimensions(const RetrievalOptions& options);
+
+// The point signature the options name, FSG included (#V by d); fused channels side by side.
 Eigen::MatrixXd pointDescriptor(const Eigenbasis& basis, const RetrievalOptions& options);
 
-// The pyramid vector of one shape.
+// The pyramid vector of one shape from its descriptor, φ_2 and (when area weighted) its
+// masses: codes, then one pyramid per channel, each multiplied by its channel weight and
+// placed side by side within every partition (so an orientation flip moves all channels).
+Eigen::VectorXd pyramidOf(const Eigen::MatrixXd& descriptor, const Eigen::VectorXd& phi2,
+                          const Eigen::VectorXd* mass, const Vocabulary& vocabulary,
+                          Coding coding, int levels);
+
+// pyramidOf for an eigenbasis (φ_2 and masses from it).
 Eigen::VectorXd shapePyramid(const Eigenbasis& basis, const Eigen::MatrixXd& descriptor,
                              const Vocabulary& vocabulary, const RetrievalOptions& options);
+
+struct TrainingShape {
+  const Eigen::MatrixXd* descriptor = nullptr;
+  const Eigen::VectorXd* phi2 = nullptr;
+  const Eigen::VectorXd* mass = nullptr;  // used when options.area_weighted
+  std::string content_hash;
+};
 
 // Trains on the shapes taken in the order of their content hashes (ties by position), so a
 // vocabulary depends on which shapes a collection holds, not on the order they arrived in
 // (the service and evaluate --local then agree whatever order shapes were ingested in).
-Vocabulary trainInHashOrder(const std::vector<Eigen::MatrixXd>& descriptors,
-                            const std::vector<std::string>& content_hashes,
-                            const VocabularyOptions& options);
+// With fused channels, each channel's weight is then set to (mean over channels of the mean
+// distance) / (this channel's mean distance), the mean distances taken over the pairs of the
+// first 200 shapes in that order.
+Vocabulary trainInHashOrder(const std::vector<TrainingShape>& shapes,
+                            const RetrievalOptions& options);
 
 // N by N distances between pyramid vectors (symmetric, zero diagonal).
 Eigen::MatrixXd distanceMatrix(const std::vector<Eigen::VectorXd>& pyramids, int words,
                                const PyramidOptions& options);
+
+// Query expansion over an all-pairs matrix: row q becomes (D(q, ·) + Σ_{i<m} D(n_i, ·)) / (m+1)
+// for q's m nearest n_i (rankQuery order: the query excluded, ties by index); the diagonal
+// stays 0. m = 0 returns D.
+Eigen::MatrixXd expandQueries(const Eigen::MatrixXd& D, int m);
 
 struct EvaluationResult {
   RetrievalReport report;

@@ -80,6 +80,10 @@ ALTER TABLE vocabularies ADD COLUMN options TEXT NOT NULL DEFAULT '';
 CREATE INDEX shapes_label ON shapes(label);
 CREATE INDEX histograms_vocabulary ON histograms(vocabulary_id, shape_id);
 )sql",
+    // 2 -> 3: vocabularies of several fused descriptor channels (empty: one channel).
+    R"sql(
+ALTER TABLE vocabularies ADD COLUMN channels TEXT NOT NULL DEFAULT '';
+)sql",
 };
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == Store::kSchemaVersion);
 
@@ -524,8 +528,8 @@ int64_t Store::insertVocabulary(const VocabularyRecord& v,
     Statement st(impl_->db,
                  "INSERT INTO vocabularies(created_at, size, dim, s, samples, inertia, restarts, "
                  "max_iterations, max_samples, seed, normalize_rows, descriptor, words, active, "
-                 "coding, levels, combine, distance, area_weighted, options) "
-                 "VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,0,?,?,?,?,?,?)");
+                 "coding, levels, combine, distance, area_weighted, options, channels) "
+                 "VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,0,?,?,?,?,?,?,?)");
     st.bind(1, nowUtc()).bind(2, w.size()).bind(3, w.dimension()).bind(4, w.s)
         .bind(5, w.samples).bind(6, w.inertia).bind(7, w.options.restarts)
         .bind(8, w.options.max_iterations).bind(9, w.options.max_samples)
@@ -534,7 +538,8 @@ int64_t Store::insertVocabulary(const VocabularyRecord& v,
         .bind(14, std::string(codingName(v.coding))).bind(15, v.pyramid.levels)
         .bind(16, std::string(combineName(v.pyramid.combine)))
         .bind(17, std::string(histogramDistanceName(v.pyramid.distance)))
-        .bind(18, v.area_weighted ? 1 : 0).bind(19, v.options).run();
+        .bind(18, v.area_weighted ? 1 : 0).bind(19, v.options)
+        .bind(20, channelsToString(w.channels)).run();
     const int64_t id = sqlite3_last_insert_rowid(impl_->db);
     impl_->insertHistograms(id, histograms);
     if (activate) {
@@ -565,7 +570,7 @@ constexpr const char* kVocabularyColumns =
     "v.id, v.created_at, v.size, v.dim, v.s, v.samples, v.inertia, v.restarts, "
     "v.max_iterations, v.max_samples, v.seed, v.normalize_rows, v.descriptor, v.words, v.active, "
     "v.coding, v.levels, v.combine, v.distance, v.area_weighted, v.options, "
-    "(SELECT COUNT(*) FROM histograms h WHERE h.vocabulary_id = v.id)";
+    "(SELECT COUNT(*) FROM histograms h WHERE h.vocabulary_id = v.id), v.channels";
 
 VocabularyRecord readVocabulary(Statement& st) {
   VocabularyRecord r;
@@ -592,6 +597,8 @@ VocabularyRecord readVocabulary(Statement& st) {
   r.area_weighted = st.i32(19) != 0;
   r.options = st.text(20);
   r.histograms = st.i32(21);
+  w.channels = channelsFromString(st.text(22));
+  if (!w.channels.empty()) w.options.size = w.channels[0].words;
   return r;
 }
 }  // namespace

@@ -4,7 +4,8 @@
 //   shapes        mesh bytes, content hash, name, label, metadata, what the reader repaired
 //   spectra       per shape: eigenvalues, φ_2, lumped mass (eigenvectors only on request)
 //   descriptors   per shape: the #V by d point signature the pipeline options describe
-//   vocabularies  versioned; words, s and every option that made them; at most one active
+//   vocabularies  versioned; words, s, descriptor channels and every option that made them;
+//                 at most one active
 //   histograms    per (shape, vocabulary): the ISPM vector
 //   meta          key/value: the pipeline options of the database, a change counter
 //
@@ -73,7 +74,7 @@ struct VocabularyRecord {
 
 class Store {
  public:
-  static constexpr int kSchemaVersion = 2;
+  static constexpr int kSchemaVersion = 3;
 
   // Opens or creates the database and migrates it to kSchemaVersion. Throws Error(kIo) when
   // it cannot be opened, is not a database, or has a newer schema than this build knows.
