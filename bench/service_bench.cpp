@@ -6,6 +6,7 @@
 //      served top-10's recall against exact ranking.
 // Usage: shape-bench-service DATASET [--jobs 2] [--total 100000] [--queries 1000]
 //        [--mesh-queries 200] [--index auto|kdtree|kmeans] [--checks N] [--candidates N]
+//        [--expand M] [--descriptor D]
 #include <grpcpp/grpcpp.h>
 
 #include <algorithm>
@@ -119,7 +120,8 @@ void queryLatencies(Served& s, const std::vector<int64_t>& ids,
 int main(int argc, char** argv) {
   if (argc < 2 || std::string(argv[1]) == "--help") {
     std::cerr << "usage: shape-bench-service DATASET [--jobs 2] [--total 100000] [--queries 1000]"
-                 " [--mesh-queries 200] [--index auto|kdtree|kmeans] [--checks N] [--candidates N]\n";
+                 " [--mesh-queries 200] [--index auto|kdtree|kmeans] [--checks N] [--candidates N] [--expand M]\n"
+                 "       [--descriptor sgws|sgws+sihks|...]\n";
     return 2;
   }
   const std::string dataset = argv[1];
@@ -134,6 +136,8 @@ int main(int argc, char** argv) {
     else if (f == "--index") options.index.kind = shape::parseIndexKind(v);
     else if (f == "--checks") options.index.checks = std::stoi(v);
     else if (f == "--candidates") options.candidates = std::stoi(v);
+    else if (f == "--expand") options.pipeline.query_expansion = std::stoi(v);
+    else if (f == "--descriptor") shape::setDescriptorChannels(options.pipeline, v);
     else {
       std::cerr << "unknown flag " << f << "\n";
       return 2;
@@ -189,7 +193,9 @@ int main(int argc, char** argv) {
         shape::Store store(db);
         const auto active = *store.activeVocabulary();
         const auto real = store.histograms(active.id);
-        const int words = active.vocabulary.size();
+        std::vector<int> segment;  // words of each channel (one channel: all of them)
+        for (const auto& c : active.vocabulary.channels) segment.push_back(c.words);
+        if (segment.empty()) segment.push_back(active.vocabulary.size());
         std::mt19937 rng(1);
         std::uniform_int_distribution<size_t> pick(0, real.size() - 1);
         std::uniform_real_distribution<double> mix(0, 0.3);
@@ -199,13 +205,18 @@ int main(int argc, char** argv) {
           std::vector<std::pair<std::string, Eigen::VectorXd>> batch;
           for (int b = 0; b < 10000 && done < extra; ++b, ++done) {
             const double t = mix(rng);
-            Eigen::VectorXd v = (1 - t) * real[pick(rng)].second + t * real[pick(rng)].second;
+            const Eigen::VectorXd m = (1 - t) * real[pick(rng)].second + t * real[pick(rng)].second;
+            Eigen::VectorXd v = m;
             for (int j = 0; j < v.size(); ++j) v[j] = std::max(0.0, v[j] * (1 + noise(rng)));
-            for (int p = 0; p * words < v.size(); ++p) {
-              auto seg = v.segment(p * words, words);
-              seg /= std::max(seg.sum(), 1e-12);
+            // Every histogram (a partition's words of one descriptor channel) keeps the
+            // mixture's mass, so normalisation and channel weights stay those of real shapes.
+            for (int start = 0; start < v.size();) {
+              for (int len : segment) {
+                auto seg = v.segment(start, len);
+                seg *= m.segment(start, len).sum() / std::max(seg.sum(), 1e-12);
+                start += len;
+              }
             }
-            if (active.pyramid.levels > 0) v /= v.norm();
             batch.emplace_back("synthetic-" + std::to_string(done), v);
           }
           store.insertSyntheticShapes(batch, active.id);

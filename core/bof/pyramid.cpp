@@ -53,54 +53,68 @@ double vectorDistance(const Eigen::Ref<const Eigen::VectorXd>& a,
     case HistogramDistance::kL1: return (a - b).cwiseAbs().sum();
     case HistogramDistance::kL2: return (a - b).norm();
     case HistogramDistance::kChi2: {
-      double d = 0;
-      for (Eigen::Index i = 0; i < a.size(); ++i) {
-        const double s = a[i] + b[i];
-        if (s > 0) d += (a[i] - b[i]) * (a[i] - b[i]) / s;
-      }
-      return d;
+      // Σ (a-b)²/(a+b) over the entries with a+b > 0 (select keeps it vectorised).
+      const auto sum = (a + b).array();
+      return (sum > 0).select((a - b).array().square() / sum, 0.0).sum();
     }
   }
   return 0;
 }
 
+namespace {
+
+// Level l (starting at partition `offset`, P = 2^l partitions) of a against b, the smaller
+// of b's two orientations; the reversed one is read in place, partition by partition.
+double levelDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int K, int l, int offset,
+                     HistogramDistance metric) {
+  const int P = 1 << l;
+  const auto al = a.segment(static_cast<Eigen::Index>(offset) * K, P * K);
+  const auto bl = b.segment(static_cast<Eigen::Index>(offset) * K, P * K);
+  const double d = vectorDistance(al, bl, metric);
+  if (P == 1) return d;
+  double r = 0;
+  if (metric == HistogramDistance::kL2) {
+    for (int p = 0; p < P; ++p)
+      r += (al.segment(p * K, K) - bl.segment((P - 1 - p) * K, K)).squaredNorm();
+    r = std::sqrt(r);
+  } else {
+    for (int p = 0; p < P; ++p)
+      r += vectorDistance(al.segment(p * K, K), bl.segment((P - 1 - p) * K, K), metric);
+  }
+  return std::min(d, r);
+}
+
+void checkLayout(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words, int levels) {
+  if (a.size() != pyramidLength(words, levels) || b.size() != a.size())
+    throw Error(ErrorCode::kInvalidArgument, "pyramid vectors do not match the options' layout");
+}
+
+}  // namespace
+
 std::vector<double> levelDistances(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
                                    int words, const PyramidOptions& options) {
-  const int K = words;
-  if (a.size() != pyramidLength(K, options.levels) || b.size() != a.size())
-    throw Error(ErrorCode::kInvalidArgument, "pyramid vectors do not match the options' layout");
+  checkLayout(a, b, words, options.levels);
   std::vector<double> B(options.levels + 1);
-  Eigen::VectorXd rev;
-  int offset = 0;
-  for (int l = 0; l <= options.levels; ++l) {
-    const int P = 1 << l;
-    const auto al = a.segment(offset * K, P * K), bl = b.segment(offset * K, P * K);
-    double d = vectorDistance(al, bl, options.distance);
-    if (P > 1) {
-      rev.resize(P * K);
-      for (int p = 0; p < P; ++p) rev.segment(p * K, K) = bl.segment((P - 1 - p) * K, K);
-      d = std::min(d, vectorDistance(al, rev, options.distance));
-    }
-    B[l] = d;
-    offset += P;
-  }
+  for (int l = 0, offset = 0; l <= options.levels; offset += 1 << l, ++l)
+    B[l] = levelDistance(a, b, words, l, offset, options.distance);
   return B;
 }
 
 double pyramidDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
                        const PyramidOptions& options) {
-  const std::vector<double> B = levelDistances(a, b, words, options);
+  checkLayout(a, b, words, options.levels);
   const int L = options.levels;
-  switch (options.combine) {
-    case Combine::kSingle: return B[L];
-    case Combine::kSum: return std::accumulate(B.begin(), B.end(), 0.0);
-    case Combine::kSpm: {
-      double d = std::ldexp(B[0], -L);
-      for (int l = 1; l <= L; ++l) d += std::ldexp(B[l], -(L - l + 1));
-      return d;
+  double d = 0;
+  for (int l = 0, offset = 0; l <= L; offset += 1 << l, ++l) {
+    if (options.combine == Combine::kSingle && l < L) continue;
+    const double B = levelDistance(a, b, words, l, offset, options.distance);
+    switch (options.combine) {
+      case Combine::kSingle: d = B; break;
+      case Combine::kSum: d += B; break;
+      case Combine::kSpm: d += l == 0 ? std::ldexp(B, -L) : std::ldexp(B, -(L - l + 1)); break;
     }
   }
-  return B[L];
+  return d;
 }
 
 Combine parseCombine(const std::string& name) {

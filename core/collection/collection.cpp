@@ -231,16 +231,18 @@ QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int 
   const PyramidOptions& p = active_->pyramid;
   std::vector<int64_t> ids;
   const int want = top_k + (exclude ? 1 : 0);
-  if (exact || index_->name() == "exact" ||
-      static_cast<int64_t>(entries_.size()) <= std::max(want, options_.candidates)) {
+  const int per_search = std::max(options_.candidates, 20 * want);
+  const bool scan = exact || index_->name() == "exact" ||
+                    static_cast<int64_t>(entries_.size()) <= std::max(want, options_.candidates);
+  if (scan) {
     for (const auto& [id, e] : entries_) ids.push_back(id);
   } else {
-    for (const Candidate& c : index_->search(query, std::max(options_.candidates, 20 * want)))
-      ids.push_back(c.id);
+    for (const Candidate& c : index_->search(query, per_search)) ids.push_back(c.id);
   }
   struct Scored {
     int64_t id;
     double d;
+    const Entry* entry;
   };
   std::vector<Scored> scored;
   scored.reserve(ids.size());
@@ -248,7 +250,7 @@ QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int 
     if (id == exclude) continue;
     auto it = entries_.find(id);
     if (it == entries_.end()) continue;
-    scored.push_back({id, pyramidDistance(query, it->second.pyramid, words, p)});
+    scored.push_back({id, pyramidDistance(query, it->second.pyramid, words, p), &it->second});
   }
   out.candidates = static_cast<int>(scored.size());
   auto before = [](const Scored& a, const Scored& b) {
@@ -261,18 +263,20 @@ QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int 
   std::vector<const Eigen::VectorXd*> near;
   if (m > 0) {
     std::partial_sort(scored.begin(), scored.begin() + static_cast<long>(m), scored.end(), before);
-    for (size_t i = 0; i < m; ++i) near.push_back(&entries_.at(scored[i].id).pyramid);
+    for (size_t i = 0; i < m; ++i) near.push_back(&scored[i].entry->pyramid);
+    // With an approximate index the expansion re-ranks the query's own candidates only.
+    // Searching the index again around the nearest shape and adding its candidates gave
+    // recall@10 1.0 instead of 0.9965 at 100,000 shapes, but p99 11.4 ms instead of 8.1.
     for (Scored& s : scored) {
-      const Eigen::VectorXd& x = entries_.at(s.id).pyramid;
       double sum = s.d;
-      for (const Eigen::VectorXd* n : near) sum += pyramidDistance(*n, x, words, p);
+      for (const Eigen::VectorXd* n : near) sum += pyramidDistance(*n, s.entry->pyramid, words, p);
       s.d = sum / static_cast<double>(m + 1);
     }
   }
   const size_t k = std::min<size_t>(static_cast<size_t>(top_k), scored.size());
   std::partial_sort(scored.begin(), scored.begin() + static_cast<long>(k), scored.end(), before);
   for (size_t r = 0; r < k; ++r) {
-    const Entry& e = entries_.at(scored[r].id);
+    const Entry& e = *scored[r].entry;
     std::vector<double> levels = levelDistances(query, e.pyramid, words, p);
     for (const Eigen::VectorXd* n : near) {
       const std::vector<double> more = levelDistances(*n, e.pyramid, words, p);
