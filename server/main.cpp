@@ -57,6 +57,11 @@ int main(int argc, char** argv) {
       ->default_val(options.index.checks)->check(CLI::Range(1, 1000000));
   app.add_option("--candidates", options.candidates, "Index candidates re-ranked exactly")
       ->default_val(options.candidates)->check(CLI::Range(1, 1000000));
+  std::string descriptor = shape::descriptorChannelsName(options.pipeline);
+  app.add_option("--descriptor", descriptor,
+                 "Point signatures of a new database (sgws, hks, wks, sihks, or several joined "
+                 "by +); an existing one must be opened with the ones it was made with")
+      ->default_val(descriptor);
   app.add_option("--expand", options.pipeline.query_expansion,
                  "Query expansion: also average the distances of the query's N nearest (0 = off)")
       ->default_val(options.pipeline.query_expansion)->check(CLI::Range(0, 20));
@@ -91,6 +96,12 @@ int main(int argc, char** argv) {
       return 2;
     }
     options.index.kind = shape::parseIndexKind(index_kind);
+    shape::setDescriptorChannels(options.pipeline, descriptor);
+    if (options.pipeline.descriptor.type == shape::DescriptorType::kFsg) {
+      std::cerr << "error: --descriptor fsg is for evaluate --local; the server's FSG calls "
+                   "are Register, Correspond and Segment\n";
+      return 2;
+    }
     options.max_mesh_bytes = static_cast<int64_t>(max_mesh_mb) << 20;
 
     std::cerr << "opening " << db << "\n";

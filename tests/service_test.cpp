@@ -667,5 +667,27 @@ TEST(Service, FsgCommandsLocallyAndOnStoredShapesAgree) {
   EXPECT_EQ(server.stub().Segment(c3.get(), bad_seg, &sg).error_code(), grpc::INVALID_ARGUMENT);
 }
 
+TEST(Service, ADatabaseKeepsTheDescriptorsItWasMadeWith) {
+  test::TempDir dir("features");
+  const std::string db = dir.file("f.db");
+  {
+    ServerProcess server(db, {"--descriptor", "sgws"});
+    v1::IngestReply r;
+    ASSERT_TRUE(ingest(server.stub(), "t.off", torusOff(12, 8, 0.2), "", &r).ok());
+    EXPECT_NE(stats(server.stub()).features().find("descriptor=sgws "), std::string::npos);
+    EXPECT_EQ(server.stop(), 0);
+  }
+  // The default (sgws+sihks) refuses it, naming both, and leaves it as it was.
+  const std::string log = dir.file("refused.log");
+  const int rc = std::system((std::string(SHAPE_SERVER_BINARY) + " --db " + db +
+                              " --listen 127.0.0.1:0 2> " + log).c_str());
+  EXPECT_NE(WEXITSTATUS(rc), 0);
+  const std::string err = readAll(log);
+  EXPECT_NE(err.find("descriptor=sgws "), std::string::npos) << err;
+  EXPECT_NE(err.find("descriptor=sgws+sihks"), std::string::npos) << err;
+  ServerProcess again(db, {"--descriptor", "sgws"});
+  EXPECT_EQ(stats(again.stub()).shapes(), 1);
+}
+
 }  // namespace
 }  // namespace shape
