@@ -84,29 +84,27 @@ void queryLatencies(Served& s, const std::vector<int64_t>& ids,
                     const std::string& label) {
   std::vector<double> by_id, by_mesh;
   int candidates = 0;
-  for (int q = 0; q < queries; ++q) {
-    shape::v1::QueryRequest req;
-    req.set_id(ids[(q * 7919) % ids.size()]);
+  // One top-10 query; its milliseconds go to *ms, its candidate count to `candidates`.
+  auto timed = [&](shape::v1::QueryRequest req, std::vector<double>* ms) {
     req.set_top_k(10);
     shape::v1::QueryReply r;
     auto c = context();
     shape::Stopwatch w;
     const grpc::Status st = s.stub->Query(c.get(), req, &r);
-    by_id.push_back(w.lap() * 1000);
+    ms->push_back(w.lap() * 1000);
     if (!st.ok()) std::cerr << "query failed: " << st.error_message() << "\n";
-    candidates = r.candidates();
+    return r.candidates();
+  };
+  for (int q = 0; q < queries; ++q) {
+    shape::v1::QueryRequest req;
+    req.set_id(ids[(q * 7919) % ids.size()]);
+    candidates = timed(req, &by_id);
   }
   for (int q = 0; q < mesh_queries; ++q) {
     shape::v1::QueryRequest req;
     req.set_mesh(meshes[(q * 31) % meshes.size()]);
     req.set_format("obj");
-    req.set_top_k(10);
-    shape::v1::QueryReply r;
-    auto c = context();
-    shape::Stopwatch w;
-    const grpc::Status st = s.stub->Query(c.get(), req, &r);
-    by_mesh.push_back(w.lap() * 1000);
-    if (!st.ok()) std::cerr << "query failed: " << st.error_message() << "\n";
+    timed(req, &by_mesh);
   }
   const Latency a = summarize(by_id), b = summarize(by_mesh);
   std::printf("%-28s by id   p50 %7.2f ms  p99 %7.2f ms  mean %7.2f ms  (%d queries, %d scored exactly)\n",

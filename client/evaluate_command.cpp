@@ -109,8 +109,7 @@ int runEvaluate(const EvaluateArgs& args, std::ostream& out, std::ostream& err) 
     EvaluationView view;
     view.title = ds.root + ": " + std::to_string(r.shapes) + " shapes, " +
                  std::to_string(ds.classes.size()) + " classes (" + ds.label_source + ")";
-    view.options = describeOptions(args.options) +
-                   " query_expansion=" + std::to_string(args.options.query_expansion);
+    view.options = describeAllOptions(args.options);
     view.shapes = r.shapes;
     view.classes = static_cast<int>(ds.classes.size());
     view.report = r.report;
@@ -119,6 +118,8 @@ int runEvaluate(const EvaluateArgs& args, std::ostream& out, std::ostream& err) 
                     {"vocabulary_size", r.vocabulary.options.size},
                     {"vocabulary_s", r.vocabulary.s},
                     {"vocabulary_samples", r.vocabulary.samples}};
+    for (size_t c = 0; c < r.vocabulary.channels.size(); ++c)  // fused: each channel's weight
+      view.numbers.emplace_back("channel_weight_" + std::to_string(c), r.vocabulary.channels[c].weight);
     view.footer = " (cache hits " + std::to_string(r.cache_hits) + "/" + std::to_string(r.shapes) + ")";
     printEvaluation(view, args.json, args.plot_svg, out);
     return 0;

@@ -231,13 +231,12 @@ QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int 
   const PyramidOptions& p = active_->pyramid;
   std::vector<int64_t> ids;
   const int want = top_k + (exclude ? 1 : 0);
-  const int per_search = std::max(options_.candidates, 20 * want);
-  const bool scan = exact || index_->name() == "exact" ||
-                    static_cast<int64_t>(entries_.size()) <= std::max(want, options_.candidates);
-  if (scan) {
+  if (exact || index_->name() == "exact" ||
+      static_cast<int64_t>(entries_.size()) <= std::max(want, options_.candidates)) {
     for (const auto& [id, e] : entries_) ids.push_back(id);
   } else {
-    for (const Candidate& c : index_->search(query, per_search)) ids.push_back(c.id);
+    for (const Candidate& c : index_->search(query, std::max(options_.candidates, 20 * want)))
+      ids.push_back(c.id);
   }
   struct Scored {
     int64_t id;
@@ -448,8 +447,7 @@ CollectionStats Collection::stats() {
   s.vocabularies = store_->countVocabularies();
   s.database_bytes = store_->fileBytes();
   s.schema_version = store_->schemaVersion();
-  s.defaults = describeOptions(options_.pipeline) +
-               " query_expansion=" + std::to_string(options_.pipeline.query_expansion);
+  s.defaults = describeAllOptions(options_.pipeline);
   s.features = describeFeatureOptions(options_.pipeline);
   std::shared_lock<std::shared_mutex> lock(state_);
   s.active = active_;

@@ -19,8 +19,10 @@ std::string describeOptions(const RetrievalOptions& o) {
   s << "faces=" << o.prepare.target_faces << " k=" << o.eigen.k << " k_fraction=" << o.k_fraction
     << " mass=" << (o.eigen.mass == MassType::kBarycentric ? "barycentric" : "voronoi")
     << " descriptor=" << descriptorChannelsName(o);
+  const std::vector<DescriptorOptions> channels = channelOptions(o);
   auto uses = [&](DescriptorType t) {
-    return o.descriptor.type == t || std::find(o.fused.begin(), o.fused.end(), t) != o.fused.end();
+    return std::any_of(channels.begin(), channels.end(),
+                       [t](const DescriptorOptions& d) { return d.type == t; });
   };
   if (uses(DescriptorType::kSgws))
     s << " R=" << o.descriptor.sgws.resolution
@@ -38,6 +40,10 @@ std::string describeOptions(const RetrievalOptions& o) {
     << " distance=" << histogramDistanceName(o.pyramid.distance)
     << " area_weighted=" << o.area_weighted;
   return s.str();
+}
+
+std::string describeAllOptions(const RetrievalOptions& o) {
+  return describeOptions(o) + " query_expansion=" + std::to_string(o.query_expansion);
 }
 
 std::string describeFeatureOptions(const RetrievalOptions& o) {
@@ -81,9 +87,19 @@ Eigenbasis spectrumOf(const std::string& bytes, const std::string& path,
   }
 }
 
+std::vector<DescriptorOptions> channelOptions(const RetrievalOptions& options) {
+  std::vector<DescriptorOptions> out{options.descriptor};
+  for (DescriptorType t : options.fused) {
+    out.push_back(options.descriptor);
+    out.back().type = t;
+  }
+  return out;
+}
+
 std::string descriptorChannelsName(const RetrievalOptions& options) {
-  std::string name = descriptorTypeName(options.descriptor.type);
-  for (DescriptorType t : options.fused) name += std::string("+") + descriptorTypeName(t);
+  std::string name;
+  for (const DescriptorOptions& d : channelOptions(options))
+    name += (name.empty() ? "" : "+") + std::string(descriptorTypeName(d.type));
   return name;
 }
 
@@ -107,30 +123,22 @@ void setDescriptorChannels(RetrievalOptions& options, const std::string& names) 
 
 std::vector<int> channelDimensions(const RetrievalOptions& options) {
   if (options.descriptor.type == DescriptorType::kFsg) return {};
-  std::vector<int> dims{descriptorDimension(options.descriptor)};
-  for (DescriptorType t : options.fused) {
-    DescriptorOptions d = options.descriptor;
-    d.type = t;
-    dims.push_back(descriptorDimension(d));
-  }
+  std::vector<int> dims;
+  for (const DescriptorOptions& d : channelOptions(options)) dims.push_back(descriptorDimension(d));
   return dims;
 }
 
 Eigen::MatrixXd pointDescriptor(const Eigenbasis& basis, const RetrievalOptions& options) {
   if (options.descriptor.type == DescriptorType::kFsg) return fsgDescriptor(basis, options.fsg);
-  Eigen::MatrixXd first = computeDescriptor(basis, options.descriptor);
-  if (options.fused.empty()) return first;
+  if (options.fused.empty()) return computeDescriptor(basis, options.descriptor);
   std::vector<Eigen::MatrixXd> parts;
-  Eigen::Index width = first.cols();
-  for (DescriptorType t : options.fused) {
-    DescriptorOptions d = options.descriptor;
-    d.type = t;
+  Eigen::Index width = 0;
+  for (const DescriptorOptions& d : channelOptions(options)) {
     parts.push_back(computeDescriptor(basis, d));
     width += parts.back().cols();
   }
-  Eigen::MatrixXd all(first.rows(), width);
-  all.leftCols(first.cols()) = first;
-  Eigen::Index c0 = first.cols();
+  Eigen::MatrixXd all(parts[0].rows(), width);
+  Eigen::Index c0 = 0;
   for (const auto& p : parts) {
     all.middleCols(c0, p.cols()) = p;
     c0 += p.cols();
@@ -138,19 +146,38 @@ Eigen::MatrixXd pointDescriptor(const Eigenbasis& basis, const RetrievalOptions&
   return all;
 }
 
+namespace {
+
+// Each channel's own pyramid (unweighted) from a fused vocabulary's codes.
+std::vector<Eigen::VectorXd> channelPyramids(const Eigen::MatrixXd& codes,
+                                             const Eigen::VectorXd& phi2,
+                                             const Eigen::VectorXd* mass,
+                                             const Vocabulary& vocabulary, int levels) {
+  std::vector<Eigen::VectorXd> out;
+  int r0 = 0;
+  for (const VocabularyChannel& ch : vocabulary.channels) {
+    out.push_back(buildPyramid(codes.middleCols(r0, ch.words), phi2, levels, mass));
+    r0 += ch.words;
+  }
+  return out;
+}
+
+}  // namespace
+
 Eigen::VectorXd pyramidOf(const Eigen::MatrixXd& descriptor, const Eigen::VectorXd& phi2,
                           const Eigen::VectorXd* mass, const Vocabulary& vocabulary,
                           Coding coding, int levels) {
   const Eigen::MatrixXd codes = encode(descriptor, vocabulary, coding);
   if (vocabulary.channels.size() < 2) return buildPyramid(codes, phi2, levels, mass);
   const int words = vocabulary.size(), partitions = (1 << (levels + 1)) - 1;
+  const std::vector<Eigen::VectorXd> parts = channelPyramids(codes, phi2, mass, vocabulary, levels);
   Eigen::VectorXd out(static_cast<Eigen::Index>(words) * partitions);
   int r0 = 0;
-  for (const VocabularyChannel& ch : vocabulary.channels) {
-    const Eigen::VectorXd p = buildPyramid(codes.middleCols(r0, ch.words), phi2, levels, mass);
+  for (size_t c = 0; c < parts.size(); ++c) {
+    const VocabularyChannel& ch = vocabulary.channels[c];
     for (int q = 0; q < partitions; ++q)
       out.segment(static_cast<Eigen::Index>(q) * words + r0, ch.words) =
-          ch.weight * p.segment(static_cast<Eigen::Index>(q) * ch.words, ch.words);
+          ch.weight * parts[c].segment(static_cast<Eigen::Index>(q) * ch.words, ch.words);
     r0 += ch.words;
   }
   return out;
@@ -184,13 +211,10 @@ Vocabulary trainInHashOrder(const std::vector<TrainingShape>& shapes,
 #pragma omp parallel for schedule(dynamic, 4)
   for (int i = 0; i < static_cast<int>(S); ++i) {
     const TrainingShape& t = shapes[order[i]];
-    const Eigen::MatrixXd codes = encode(*t.descriptor, v, options.coding);
-    int r0 = 0;
-    for (int c = 0; c < C; ++c) {
-      pyr[c][i] = buildPyramid(codes.middleCols(r0, v.channels[c].words), *t.phi2,
-                               options.pyramid.levels, options.area_weighted ? t.mass : nullptr);
-      r0 += v.channels[c].words;
-    }
+    std::vector<Eigen::VectorXd> parts =
+        channelPyramids(encode(*t.descriptor, v, options.coding), *t.phi2,
+                        options.area_weighted ? t.mass : nullptr, v, options.pyramid.levels);
+    for (int c = 0; c < C; ++c) pyr[c][i] = std::move(parts[c]);
   }
   std::vector<double> mean(C, 0.0);
   for (int c = 0; c < C; ++c) {

@@ -57,6 +57,9 @@ struct RetrievalOptions {
 // A one-line description of the options that change a histogram (stored with vocabularies).
 std::string describeOptions(const RetrievalOptions& options);
 
+// describeOptions and the query-time options (query expansion): what a ranking depends on.
+std::string describeAllOptions(const RetrievalOptions& options);
+
 // The part of describeOptions that shapes a spectrum and a point descriptor (everything
 // before the vocabulary): a database holds features of one such kind only.
 std::string describeFeatureOptions(const RetrievalOptions& options);
@@ -72,6 +75,9 @@ EigenOptions eigenOptionsFor(const RetrievalOptions& options, int vertices);
 Eigenbasis spectrumOf(const std::string& bytes, const std::string& path,
                       const RetrievalOptions& options, const SpectrumCache& cache,
                       bool* cache_hit = nullptr);
+
+// One DescriptorOptions per channel: descriptor, then a copy for each fused type.
+std::vector<DescriptorOptions> channelOptions(const RetrievalOptions& options);
 
 // "sgws" or "sgws+sihks": descriptor.type, then the fused ones.
 std::string descriptorChannelsName(const RetrievalOptions& options);
