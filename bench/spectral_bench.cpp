@@ -1,6 +1,6 @@
 // shape-bench-spectral: times load, operator assembly, the eigen-solve and SGWS on tori of
 // about 250, 2,000, 10,000 and 50,000 vertices (or the sizes given), and reports peak memory.
-// Usage: shape-bench-spectral [--k 150] [--sizes 256,2025,10000,50176] [--repeat 3] [--ncv N]
+// Usage: shape-bench-spectral [--k 150] [--sizes 256,2025,10000,50176] [--repeat 3] [--ncv N] [--profile]
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -42,7 +42,7 @@ void writeObj(const shape::Mesh& m, const std::string& path) {
 
 int main(int argc, char** argv) {
   int k = 150, repeat = 3, ncv = 0;
-  bool spectra = false;
+  bool spectra = false, profile = false;
   int block = 6, slices = 2;
   double tol = 1e-10;
   std::vector<int> sizes = {256, 2025, 10000, 50176};
@@ -59,6 +59,7 @@ int main(int argc, char** argv) {
     else if (a == "--repeat") repeat = std::stoi(next());
     else if (a == "--ncv") ncv = std::stoi(next());
     else if (a == "--spectra") spectra = true;
+    else if (a == "--profile") profile = true;
     else if (a == "--block") block = std::stoi(next());
     else if (a == "--slices") slices = std::stoi(next());
     else if (a == "--tol") tol = std::stod(next());
@@ -69,7 +70,8 @@ int main(int argc, char** argv) {
       while (std::getline(ss, tok, ',')) sizes.push_back(std::stoi(tok));
     } else {
       std::cerr << "usage: shape-bench-spectral [--k 150] [--sizes 256,2025,10000,50176] "
-                   "[--repeat 3] [--ncv N] [--spectra] [--block B] [--slices 1|2] [--tol T]\n";
+                   "[--repeat 3] [--ncv N] [--spectra] [--block B] [--slices 1|2] [--tol T] "
+                   "[--profile]\n";
       return a == "--help" || a == "-h" ? 0 : 2;
     }
   }
@@ -98,6 +100,7 @@ int main(int argc, char** argv) {
       eo.block_size = block;
       eo.slices = slices;
       eo.tolerance = tol;
+      eo.profile = profile;  // block Lanczos: each stage's time on stderr
       if (spectra) eo.solver = shape::EigenSolver::kSpectra;
       basis = shape::computeEigenbasis(C, M, eo);
       const double t2 = w.lap();

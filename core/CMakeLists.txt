@@ -1,7 +1,7 @@
 # One library per layer; each depends only on the layers below it:
 # util -> mesh -> spectral -> descriptors -> bof -> fsg -> retrieval -> store, index -> collection.
 
-add_library(shape_util util/error.cpp util/file.cpp)
+add_library(shape_util util/error.cpp util/file.cpp util/cancel.cpp)
 target_include_directories(shape_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 shape_warnings(shape_util)
 
@@ -15,8 +15,9 @@ add_library(shape_mesh
   mesh/write_mesh.cpp)
 target_link_libraries(shape_mesh PUBLIC shape_util Eigen3::Eigen PRIVATE OpenMeshCore OpenMeshTools)
 shape_warnings(shape_mesh)
-# OpenMesh's headers warn under -Wall with g++ 12; they are private to two files here.
-set_source_files_properties(mesh/read_mesh.cpp mesh/decimate_mesh.cpp PROPERTIES
+# OpenMesh (decimation only: the reader is the project's own) warns under -Wall with g++ 12;
+# its headers are private to one file here.
+set_source_files_properties(mesh/decimate_mesh.cpp PROPERTIES
   COMPILE_OPTIONS "-Wno-maybe-uninitialized;-Wno-pedantic;-Wno-unused-parameter")
 
 add_library(shape_spectral

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <numeric>
 #include <queue>
@@ -14,6 +16,8 @@
 #include "mesh/primitives.h"
 #include "spectral/eigenbasis.h"
 #include "test_util.h"
+#include "util/cancel.h"
+#include "util/error.h"
 
 namespace shape {
 namespace {
@@ -261,6 +265,42 @@ TEST(Fsg, CorrespondenceBetweenPosesAndConsistentSegments) {
   const double agreement = static_cast<double>(best) / la.size();
   std::cout << "segment agreement between poses: " << agreement << "\n";
   EXPECT_GE(agreement, 0.7);
+}
+
+// errorCodeName() of the Error that f() throws; "none" when it returns, "other: ..." for
+// anything else.
+template <class F>
+std::string thrownCode(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return errorCodeName(e.code());
+  } catch (const std::exception& e) {
+    return std::string("other: ") + e.what();
+  }
+  return "none";
+}
+
+TEST(Fsg, CancellationStopsTheDescriptorAndItsUses) {
+  const Described d = describeMesh(bumpyCapsule(24, 40));
+  Cancellation cancelled([] { return false; });
+  cancelled.cancel();
+  const FsgOptions o;
+  EXPECT_EQ(thrownCode([&] { fsgDescriptor(d.basis, o, cancelled); }), "cancelled");
+  EXPECT_EQ(fsgDescriptor(d.basis, o, Cancellation()), d.descriptor);  // never fires
+  // Firing part-way, inside the parallel loop over vertices (checked every 32 of them, polled
+  // at every check with interval 0): the third poll says stop.
+  std::atomic<int> polls{0};
+  const Cancellation third([&] { return ++polls >= 3; }, std::chrono::milliseconds(0));
+  EXPECT_EQ(thrownCode([&] { fsgDescriptor(d.basis, o, third); }), "cancelled");
+  EXPECT_GE(polls.load(), 3);
+  EXPECT_EQ(thrownCode([&] { segment(d.descriptor, d.pm.mesh.V, SegmentOptions{}, cancelled); }),
+            "cancelled");
+  EXPECT_EQ(thrownCode([&] {
+              correspond(d.descriptor, d.descriptor, {0, 5, 9}, cancelled);
+            }),
+            "cancelled");
+  EXPECT_EQ(thrownCode([&] { fsgShape(d.pm, o, 50, cancelled); }), "cancelled");
 }
 
 }  // namespace

@@ -14,10 +14,33 @@
 #include "retrieval/measures.h"
 #include "retrieval/pipeline.h"
 #include "test_util.h"
+#include "util/cancel.h"
 #include "util/error.h"
 
 namespace shape {
 namespace {
+
+// errorCodeName() of the Error that f() throws; "none" when it returns, "other: ..." for
+// anything else.
+template <class F>
+std::string thrownCode(F&& f, std::string* message = nullptr) {
+  try {
+    f();
+  } catch (const Error& e) {
+    if (message) *message = e.what();
+    return errorCodeName(e.code());
+  } catch (const std::exception& e) {
+    return std::string("other: ") + e.what();
+  }
+  return "none";
+}
+
+// A Cancellation that has already fired.
+Cancellation fired() {
+  Cancellation c([] { return false; });
+  c.cancel();
+  return c;
+}
 
 TEST(Measures, PerfectRankingScoresOne) {
   const Scores s = scoreRanking({true, true, true, false, false, false}, 3);
@@ -295,6 +318,123 @@ TEST(Dataset, ClaAndTsvGiveTheSameResult) {
   const EvaluationResult rb = evaluateDataset(db, o, SpectrumCache(""));
   EXPECT_DOUBLE_EQ(ra.report.overall.dcg, rb.report.overall.dcg);
   EXPECT_EQ(ra.distances, rb.distances);
+}
+
+TEST(Cancellation, AFiredCancellationStopsKMeansTrainingAndDistances) {
+  const Cancellation cancelled = fired();
+  const Eigen::MatrixXd X = randomCodes(500, 3, 11);
+  KMeansOptions ko;
+  ko.k = 5;
+  EXPECT_EQ(thrownCode([&] { kmeans(X, ko, cancelled); }), "cancelled");
+  EXPECT_EQ(kmeans(X, ko, Cancellation()).centers, kmeans(X, ko).centers);  // never fires
+
+  std::vector<Eigen::MatrixXd> desc = {randomCodes(200, 5, 12), randomCodes(150, 5, 13)};
+  VocabularyOptions vo;
+  vo.size = 4;
+  EXPECT_EQ(thrownCode([&] { trainVocabulary(desc, vo, {}, cancelled); }), "cancelled");
+  EXPECT_EQ(thrownCode([&] { trainVocabulary(desc, vo, {3, 2}, cancelled); }), "cancelled");
+
+  RetrievalOptions o;
+  o.vocabulary.size = 4;
+  o.vocabulary.restarts = 1;
+  const std::vector<int> dims = channelDimensions(o);
+  ASSERT_EQ(dims.size(), 2u);  // the default fuses a second signature
+  const int width = dims[0] + dims[1];
+  std::vector<Eigen::MatrixXd> d(6);
+  std::vector<Eigen::VectorXd> phi2(6);
+  std::vector<TrainingShape> shapes(6);
+  for (int i = 0; i < 6; ++i) {
+    d[i] = randomCodes(80, width, 50 + i);
+    phi2[i] = Eigen::VectorXd::LinSpaced(80, -1, 1);
+    shapes[i] = {&d[i], &phi2[i], nullptr, "hash" + std::to_string(i)};
+  }
+  EXPECT_EQ(thrownCode([&] { trainInHashOrder(shapes, o, cancelled); }), "cancelled");
+  const Vocabulary v = trainInHashOrder(shapes, o);
+  EXPECT_EQ(v.channels.size(), 2u);
+
+  std::vector<Eigen::VectorXd> pyramids;
+  for (int i = 0; i < 6; ++i)
+    pyramids.push_back(pyramidOf(d[i], phi2[i], nullptr, v, o.coding, o.pyramid.levels));
+  EXPECT_EQ(thrownCode([&] { distanceMatrix(pyramids, v.size(), o.pyramid, cancelled); }),
+            "cancelled");
+  const Eigen::MatrixXd D = distanceMatrix(pyramids, v.size(), o.pyramid);
+  EXPECT_EQ(thrownCode([&] { expandQueries(D, 1, cancelled); }), "cancelled");
+  EXPECT_EQ(expandQueries(D, 1, Cancellation()), expandQueries(D, 1));
+}
+
+TEST(Parallel, AnExceptionInsideAParallelLoopReachesTheCallerAsItself) {
+  // Each of these throws inside an OpenMP region; escaping it would call std::terminate.
+  PyramidOptions po;
+  po.levels = 1;
+  std::vector<Eigen::VectorXd> pyramids(40, Eigen::VectorXd::Ones(pyramidLength(4, 1)));
+  pyramids[29] = Eigen::VectorXd::Ones(7);  // does not fit the layout
+  std::string message;
+  EXPECT_EQ(thrownCode([&] { distanceMatrix(pyramids, 4, po); }, &message), "invalid_argument");
+  EXPECT_NE(message.find("layout"), std::string::npos) << message;
+
+  // A φ_2 of the wrong size, met while calibrating the fused channels' weights.
+  RetrievalOptions o;
+  o.vocabulary.size = 4;
+  o.vocabulary.restarts = 1;
+  const std::vector<int> dims = channelDimensions(o);
+  std::vector<Eigen::MatrixXd> d(8);
+  std::vector<Eigen::VectorXd> phi2(8);
+  std::vector<TrainingShape> shapes(8);
+  for (int i = 0; i < 8; ++i) {
+    d[i] = randomCodes(60, dims[0] + dims[1], 70 + i);
+    phi2[i] = Eigen::VectorXd::LinSpaced(i == 5 ? 59 : 60, -1, 1);
+    shapes[i] = {&d[i], &phi2[i], nullptr, "h" + std::to_string(i)};
+  }
+  EXPECT_EQ(thrownCode([&] { trainInHashOrder(shapes, o); }, &message), "invalid_argument");
+  EXPECT_NE(message.find("φ_2"), std::string::npos) << message;
+
+  // Not only shape::Error: whatever the progress callback throws while the spectra are
+  // computed in parallel comes out unchanged.
+  test::TempDir dir("throwing");
+  std::string labels, cla;
+  test::writeArticulatedSet(dir, &labels, &cla);
+  test::writeText(dir.file("labels.tsv"), labels);
+  const Dataset ds = readDataset(dir.path().string());
+  const ProgressFn throwing = [](const std::string&, int, int) {
+    throw std::out_of_range("progress display closed");
+  };
+  EXPECT_THROW(
+      {
+        try {
+          evaluateDataset(ds, o, SpectrumCache(""), throwing);
+        } catch (const std::out_of_range& e) {
+          EXPECT_STREQ(e.what(), "progress display closed");
+          throw;
+        }
+      },
+      std::out_of_range);
+}
+
+TEST(Evaluation, CancellationStopsEveryStage) {
+  test::TempDir dir("cancelled");
+  std::string labels, cla;
+  test::writeArticulatedSet(dir, &labels, &cla);
+  test::writeText(dir.file("labels.tsv"), labels);
+  const Dataset ds = readDataset(dir.path().string());
+  RetrievalOptions o;
+  o.vocabulary.size = 16;
+  EXPECT_EQ(thrownCode([&] { evaluateDataset(ds, o, SpectrumCache(""), {}, fired()); }),
+            "cancelled");
+  // Cancelled by the progress callback during the spectra (inside the parallel loop and its
+  // eigen-solves), then once the descriptors are done (training, histograms, distances).
+  for (const auto& [stage, nth] : {std::pair<std::string, int>{"spectra", 2}, {"descriptors", 1}}) {
+    SCOPED_TRACE(stage);
+    const Cancellation cancel([] { return false; });
+    int calls = 0;
+    const ProgressFn progress = [&, stage = stage, nth = nth](const std::string& s, int, int) {
+      if (s == stage && ++calls == nth) cancel.cancel();
+    };
+    std::string message;
+    EXPECT_EQ(
+        thrownCode([&] { evaluateDataset(ds, o, SpectrumCache(""), progress, cancel); }, &message),
+        "cancelled");
+    EXPECT_NE(message.find("nothing was stored"), std::string::npos) << message;
+  }
 }
 
 TEST(Dataset, MissingOrUnknownFilesAreNamed) {

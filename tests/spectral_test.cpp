@@ -2,7 +2,9 @@
 // spectrum, agreement of two solvers, invariances, and independent reference values.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -13,7 +15,9 @@
 #include "spectral/eigenbasis.h"
 #include "spectral/laplacian.h"
 #include "test_util.h"
+#include "util/cancel.h"
 #include "util/error.h"
+#include "util/timer.h"
 
 namespace shape {
 namespace {
@@ -21,6 +25,47 @@ namespace {
 Mesh unitArea(Mesh m) {
   normalizeArea(m);
   return m;
+}
+
+// errorCodeName() of the Error that f() throws; "none" when it returns, "other: ..." for
+// anything else.
+template <class F>
+std::string thrownCode(F&& f, std::string* message = nullptr) {
+  try {
+    f();
+  } catch (const Error& e) {
+    if (message) *message = e.what();
+    return errorCodeName(e.code());
+  } catch (const std::exception& e) {
+    return std::string("other: ") + e.what();
+  }
+  return "none";
+}
+
+// A Cancellation that has already fired.
+Cancellation fired() {
+  Cancellation c([] { return false; });
+  c.cancel();
+  return c;
+}
+
+// The pieces side by side (disjoint, 3 apart along x), as one mesh.
+Mesh disjointUnion(const std::vector<Mesh>& pieces) {
+  Mesh out;
+  int nv = 0, nf = 0;
+  for (const Mesh& p : pieces) nv += p.numVertices(), nf += p.numFaces();
+  out.V.resize(nv, 3);
+  out.F.resize(nf, 3);
+  int v0 = 0, f0 = 0;
+  for (size_t c = 0; c < pieces.size(); ++c) {
+    const Mesh& p = pieces[c];
+    out.V.middleRows(v0, p.numVertices()) = p.V;
+    out.V.middleRows(v0, p.numVertices()).col(0).array() += 3.0 * static_cast<double>(c);
+    out.F.middleRows(f0, p.numFaces()) = p.F.array() + v0;
+    v0 += p.numVertices();
+    f0 += p.numFaces();
+  }
+  return out;
 }
 
 TEST(Laplacian, StiffnessAndMassProperties) {
@@ -168,6 +213,93 @@ TEST(Eigenbasis, KIsCappedAndBadArgumentsThrow) {
   EXPECT_EQ(computeEigenbasis(t, o).size(), 11);
   o.k = 0;
   EXPECT_THROW(computeEigenbasis(t, o), Error);
+}
+
+TEST(Eigenbasis, ConcurrentSlicesDoNotChangeTheNumbers) {
+  // 6,300 vertices, k = 120: two slices, solved at once or one after the other (each then
+  // splitting its own work over the cores): the same numbers, bit for bit.
+  const Mesh t = unitArea(torus(1.0, 0.3, 90, 70));
+  EigenOptions o;
+  o.k = 120;
+  const Eigenbasis two = computeEigenbasis(t, o);
+  o.concurrent_slices = 1;
+  const Eigenbasis one = computeEigenbasis(t, o);
+  EXPECT_EQ(two.values, one.values);
+  EXPECT_EQ(two.vectors, one.vectors);
+  EXPECT_EQ(two.basis_size, one.basis_size);
+}
+
+TEST(Eigenbasis, ManyIdenticalComponentsFailWithAReasonAboutThem) {
+  // A sphere with 14 identical small pieces (debris): λ = 0 fifteen times and every
+  // eigenvalue of a piece fourteen times, more copies than block Lanczos's block (6, then
+  // 12 on the retry) is sure to find. The failure must say so, as a numerical failure.
+  std::vector<Mesh> pieces = {icosphere(3)};
+  for (int c = 0; c < 14; ++c) {
+    Mesh p = icosphere(0);
+    p.V *= 0.2;
+    pieces.push_back(p);
+  }
+  const Mesh m = unitArea(disjointUnion(pieces));
+  ASSERT_GE(m.numVertices(), 800);  // not the dense path
+  EigenOptions o;
+  o.k = 97;  // what the retrieval defaults give 810 vertices (k_fraction 0.12)
+  std::string message;
+  EXPECT_EQ(thrownCode([&] { computeEigenbasis(m, o); }, &message), "numerical_failure");
+  EXPECT_NE(message.find("15 connected components"), std::string::npos) << message;
+  EXPECT_NE(message.find("12"), std::string::npos) << message;
+
+  // Fifteen pieces of different sizes only repeat λ = 0, which rounding lets the solver
+  // find: all fifteen zeros, then the first non-zero eigenvalue.
+  pieces.resize(1);
+  for (int c = 1; c < 15; ++c) {
+    Mesh p = icosphere(0);
+    p.V *= 0.1 + 0.03 * c;
+    pieces.push_back(p);
+  }
+  const Eigenbasis b = computeEigenbasis(unitArea(disjointUnion(pieces)), o);
+  EXPECT_EQ(b.method, "block-lanczos");
+  for (int l = 0; l < 15; ++l) EXPECT_NEAR(b.values[l], 0.0, 1e-8) << l;
+  EXPECT_GT(b.values[15], 1.0);
+}
+
+TEST(Cancellation, AFiredCancellationStopsEverySolver) {
+  const Mesh t = unitArea(torus(1.0, 0.35, 48, 24));  // 1,152 vertices: past dense_below
+  const Cancellation cancelled = fired();
+  EigenOptions o;
+  o.k = 60;
+  for (EigenSolver solver : {EigenSolver::kBlockLanczos, EigenSolver::kSpectra}) {
+    o.solver = solver;
+    EXPECT_EQ(thrownCode([&] { computeEigenbasis(t, o, cancelled); }), "cancelled");
+    EXPECT_EQ(computeEigenbasis(t, o, Cancellation()).size(), 60);  // never fires
+  }
+  o.dense_below = 100000;
+  EXPECT_EQ(thrownCode([&] { computeEigenbasis(t, o, cancelled); }), "cancelled");
+  const auto C = cotanStiffness(t);
+  const auto M = lumpedMass(t);
+  BlockLanczosOptions bo;
+  bo.sigma = -0.01;
+  EXPECT_EQ(thrownCode([&] { blockLanczosSmallest(C, M, 40, bo, cancelled); }), "cancelled");
+  EXPECT_EQ(thrownCode([&] { blockLanczosSliced(C, M, 40, bo, 2, 2, cancelled); }), "cancelled");
+}
+
+TEST(Cancellation, FiringMidSolveStopsALargeSolve) {
+  // 31,250 vertices, k = 150: the sliced path, both slices in an OpenMP region. A deadline
+  // 100 ms in must stop it (from inside the region) long before the uncancelled solve ends.
+  const Mesh t = unitArea(torus(1.0, 0.3, 250, 125));
+  EigenOptions o;
+  Stopwatch w;
+  const Cancellation soon =
+      Cancellation::until(std::chrono::steady_clock::now() + std::chrono::milliseconds(100));
+  EXPECT_EQ(thrownCode([&] { computeEigenbasis(t, o, soon); }), "cancelled");
+  const double cancelled = w.lap();
+  const Eigenbasis b = computeEigenbasis(t, o);
+  const double full = w.lap();
+  EXPECT_EQ(b.size(), 150);
+  EXPECT_EQ(b.method, "block-lanczos");
+  std::printf("cancelled after %.2f s; the whole solve takes %.2f s\n", cancelled, full);
+  // Loose on purpose (shared machines): the factorization under way when the deadline passes
+  // (~0.3 s here) finishes first, then the next check stops the solve.
+  EXPECT_LT(cancelled, 0.5 * full);
 }
 
 // ../shared/reference/*.json: eigenvalues and HKS of real SHREC meshes from scipy.

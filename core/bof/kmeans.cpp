@@ -5,6 +5,7 @@
 #include <random>
 
 #include "util/error.h"
+#include "util/parallel.h"
 
 namespace shape {
 
@@ -26,20 +27,24 @@ double assign(const Eigen::MatrixXd& X, const Eigen::MatrixXd& C, Eigen::VectorX
   const Eigen::VectorXd cn = C.rowwise().squaredNorm();
   const int chunks = static_cast<int>((n + kChunk - 1) / kChunk);
   double total = 0;
+  ParallelErrors errors;  // Dt can fail to allocate
 #pragma omp parallel for schedule(static) reduction(+ : total)
   for (int c = 0; c < chunks; ++c) {
-    const Eigen::Index lo = c * kChunk, len = std::min(kChunk, n - lo);
-    // Transposed, so each point's distances are contiguous.
-    Eigen::MatrixXd Dt = -2.0 * (C * X.middleRows(lo, len).transpose());
-    Dt.colwise() += cn;
-    for (Eigen::Index i = 0; i < len; ++i) {
-      Eigen::Index j;
-      const double d = std::max(0.0, Dt.col(i).minCoeff(&j) + X.row(lo + i).squaredNorm());
-      labels[lo + i] = static_cast<int>(j);
-      if (nearest) (*nearest)[lo + i] = d;
-      total += d;
-    }
+    errors.run([&] {
+      const Eigen::Index lo = c * kChunk, len = std::min(kChunk, n - lo);
+      // Transposed, so each point's distances are contiguous.
+      Eigen::MatrixXd Dt = -2.0 * (C * X.middleRows(lo, len).transpose());
+      Dt.colwise() += cn;
+      for (Eigen::Index i = 0; i < len; ++i) {
+        Eigen::Index j;
+        const double d = std::max(0.0, Dt.col(i).minCoeff(&j) + X.row(lo + i).squaredNorm());
+        labels[lo + i] = static_cast<int>(j);
+        if (nearest) (*nearest)[lo + i] = d;
+        total += d;
+      }
+    });
   }
+  errors.rethrow();
   return total;
 }
 
@@ -71,7 +76,8 @@ Eigen::MatrixXd plusPlusSeed(const Eigen::MatrixXd& X, int k, std::mt19937_64& r
 
 }  // namespace
 
-KMeansResult kmeans(const Eigen::MatrixXd& X, const KMeansOptions& options) {
+KMeansResult kmeans(const Eigen::MatrixXd& X, const KMeansOptions& options,
+                    const Cancellation& cancel) {
   const Eigen::Index n = X.rows();
   const int k = options.k;
   if (k < 1 || n < k)
@@ -81,6 +87,7 @@ KMeansResult kmeans(const Eigen::MatrixXd& X, const KMeansOptions& options) {
   KMeansResult best;
   best.inertia = std::numeric_limits<double>::infinity();
   for (int run = 0; run < std::max(1, options.restarts); ++run) {
+    cancel.check("k-means");
     std::seed_seq seq{options.seed, static_cast<unsigned>(run)};
     std::mt19937_64 rng(seq);
     Eigen::MatrixXd C = plusPlusSeed(X, k, rng);
@@ -88,6 +95,7 @@ KMeansResult kmeans(const Eigen::MatrixXd& X, const KMeansOptions& options) {
     double inertia = std::numeric_limits<double>::infinity();
     int it = 0;
     for (; it < options.max_iterations; ++it) {
+      cancel.check("k-means");
       const double now = assign(X, C, labels);
       Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(k, X.cols());
       Eigen::VectorXi count = Eigen::VectorXi::Zero(k);

@@ -3,6 +3,8 @@
 
 #include <Eigen/Core>
 
+#include "util/cancel.h"
+
 namespace shape {
 
 struct KMeansOptions {
@@ -21,8 +23,10 @@ struct KMeansResult {
 };
 
 // Clusters the rows of X (#points by d). Deterministic for a seed. Throws
-// Error(kInvalidArgument) when there are fewer distinct points than k.
-KMeansResult kmeans(const Eigen::MatrixXd& X, const KMeansOptions& options = {});
+// Error(kInvalidArgument) when there are fewer distinct points than k, and Error(kCancelled)
+// once `cancel` fires (checked at every Lloyd iteration and restart).
+KMeansResult kmeans(const Eigen::MatrixXd& X, const KMeansOptions& options = {},
+                    const Cancellation& cancel = {});
 
 // Squared Euclidean distances of every row of X to every row of C (#X by #C), by one matrix
 // product; clamped at 0.

@@ -36,7 +36,7 @@ Vocabulary channelVocabulary(const Vocabulary& v, int c) {
 
 Vocabulary trainVocabulary(const std::vector<Eigen::MatrixXd>& descriptors,
                            const VocabularyOptions& options,
-                           const std::vector<int>& channel_dimensions) {
+                           const std::vector<int>& channel_dimensions, const Cancellation& cancel) {
   if (descriptors.empty())
     throw Error(ErrorCode::kInvalidArgument, "a vocabulary needs at least one training shape");
   const Eigen::Index d = descriptors[0].cols();
@@ -60,7 +60,7 @@ Vocabulary trainVocabulary(const std::vector<Eigen::MatrixXd>& descriptors,
           throw Error(ErrorCode::kInvalidArgument, "training descriptors have different widths");
         part.push_back(D.middleCols(c0, channel_dimensions[c]));
       }
-      const Vocabulary sub = trainVocabulary(part, options);
+      const Vocabulary sub = trainVocabulary(part, options, {}, cancel);
       v.words.block(static_cast<Eigen::Index>(c) * options.size, c0, options.size,
                     channel_dimensions[c]) = sub.words;
       v.channels.push_back({options.size, channel_dimensions[c], sub.s, 1.0});
@@ -84,6 +84,7 @@ Vocabulary trainVocabulary(const std::vector<Eigen::MatrixXd>& descriptors,
   Eigen::MatrixXd X(total, d);
   Eigen::Index row = 0;
   for (size_t s = 0; s < descriptors.size(); ++s) {
+    cancel.check("training the vocabulary");
     const Eigen::MatrixXd N =
         options.normalize_rows ? normalizeRows(descriptors[s]) : descriptors[s];
     for (Eigen::Index i = 0; i < counts[s]; ++i)  // evenly spaced rows
@@ -94,7 +95,7 @@ Vocabulary trainVocabulary(const std::vector<Eigen::MatrixXd>& descriptors,
   ko.restarts = options.restarts;
   ko.max_iterations = options.max_iterations;
   ko.seed = options.seed;
-  const KMeansResult km = kmeans(X, ko);
+  const KMeansResult km = kmeans(X, ko, cancel);
   Vocabulary v;
   v.words = km.centers;
   v.options = options;

@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "util/cancel.h"
+
 namespace shape {
 
 enum class Coding {
@@ -55,17 +57,20 @@ Eigen::MatrixXd normalizeRows(const Eigen::MatrixXd& X);
 // Trains on the rows of each shape's descriptor matrix (all of the same width); rows are
 // L2-normalized here when options.normalize_rows. `channel_dimensions` (two or more, summing
 // to the width) trains one vocabulary of options.size words per column block, each
-// normalized on its own. Throws Error(kInvalidArgument) for empty input or mismatched widths.
+// normalized on its own. Throws Error(kInvalidArgument) for empty input or mismatched widths,
+// and Error(kCancelled) once `cancel` fires (checked per shape and in k-means).
 Vocabulary trainVocabulary(const std::vector<Eigen::MatrixXd>& descriptors,
                            const VocabularyOptions& options = {},
-                           const std::vector<int>& channel_dimensions = {});
+                           const std::vector<int>& channel_dimensions = {},
+                           const Cancellation& cancel = {});
 
 // "words:dimension:s:weight;..." at full precision, and back (empty for one channel).
 std::string channelsToString(const std::vector<VocabularyChannel>& channels);
 std::vector<VocabularyChannel> channelsFromString(const std::string& text);
 
 // #V by size codes of a shape's raw descriptors (normalized here as the vocabulary was;
-// per channel, each channel's codes in its own block of columns).
+// per channel, each channel's codes in its own block of columns). A few matrix products
+// (milliseconds at 50,000 vertices), so it takes no cancellation.
 Eigen::MatrixXd encode(const Eigen::MatrixXd& descriptors, const Vocabulary& vocabulary,
                        Coding coding);
 

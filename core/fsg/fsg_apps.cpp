@@ -8,15 +8,16 @@
 
 namespace shape {
 
-FsgShape fsgShape(PreparedMesh mesh, const FsgOptions& options, int eigenpairs) {
+FsgShape fsgShape(PreparedMesh mesh, const FsgOptions& options, int eigenpairs,
+                  const Cancellation& cancel) {
   FsgShape s;
   s.mesh = std::move(mesh);
   Stopwatch w;
   EigenOptions e;
   e.k = eigenpairs;
-  s.basis = computeEigenbasis(s.mesh.mesh, e);
+  s.basis = computeEigenbasis(s.mesh.mesh, e, cancel);
   s.seconds["spectrum"] = w.lap();
-  s.descriptor = fsgDescriptor(s.basis, options);
+  s.descriptor = fsgDescriptor(s.basis, options, cancel);
   s.seconds["descriptor"] = w.lap();
   s.input_of.assign(s.mesh.mesh.numVertices(), -1);
   for (size_t in = 0; in < s.mesh.vertex_map.size(); ++in) {
@@ -70,11 +71,12 @@ std::vector<int> farthestPoints(const Eigen::MatrixXd& P, int count) {
 }
 
 std::vector<PointMatch> correspond(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
-                                   const std::vector<int>& points) {
+                                   const std::vector<int>& points, const Cancellation& cancel) {
   if (A.cols() != B.cols())
     throw Error(ErrorCode::kInvalidArgument, "the two descriptors have different dimensions");
   std::vector<PointMatch> out;
   for (int a : points) {
+    cancel.check("the correspondence");
     if (a < 0 || a >= A.rows()) throw Error(ErrorCode::kInvalidArgument, "point out of range");
     Eigen::Index b = 0;
     const double d2 = (B.rowwise() - A.row(a)).rowwise().squaredNorm().minCoeff(&b);
@@ -84,7 +86,7 @@ std::vector<PointMatch> correspond(const Eigen::MatrixXd& A, const Eigen::Matrix
 }
 
 Eigen::VectorXi segment(const Eigen::MatrixXd& descriptor, const Eigen::MatrixXd& positions,
-                        const SegmentOptions& o) {
+                        const SegmentOptions& o, const Cancellation& cancel) {
   if (descriptor.rows() != positions.rows())
     throw Error(ErrorCode::kInvalidArgument, "descriptor and positions differ in vertex count");
   if (o.k < 1 || o.k > descriptor.rows())
@@ -95,7 +97,7 @@ Eigen::VectorXi segment(const Eigen::MatrixXd& descriptor, const Eigen::MatrixXd
   km.k = o.k;
   km.seed = o.seed;
   km.restarts = o.restarts;
-  return kmeans(X, km).labels;
+  return kmeans(X, km, cancel).labels;
 }
 
 }  // namespace shape

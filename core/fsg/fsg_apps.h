@@ -9,6 +9,7 @@
 
 #include "fsg/fsg_descriptor.h"
 #include "mesh/prepare_mesh.h"
+#include "util/cancel.h"
 
 namespace shape {
 
@@ -26,10 +27,13 @@ struct FsgShape {
   int preparedVertex(int input_vertex) const;
 };
 
-// Eigenbasis (k = eigenpairs, capped at #V - 1) and descriptor of a prepared mesh.
-FsgShape fsgShape(PreparedMesh mesh, const FsgOptions& options, int eigenpairs = 100);
+// Eigenbasis (k = eigenpairs, capped at #V - 1) and descriptor of a prepared mesh. Throws
+// Error(kCancelled) once `cancel` fires (checked inside both stages).
+FsgShape fsgShape(PreparedMesh mesh, const FsgOptions& options, int eigenpairs = 100,
+                  const Cancellation& cancel = {});
 
-// #V by #scales: the Euclidean descriptor distance of every vertex to vertex v at each scale.
+// #V by #scales: the Euclidean descriptor distance of every vertex to vertex v at each scale
+// (one pass over the descriptor, so it takes no cancellation).
 Eigen::MatrixXd registrationDistances(const Eigen::MatrixXd& descriptor, const Eigenbasis& basis,
                                       const FsgOptions& options, int v);
 
@@ -43,10 +47,12 @@ struct PointMatch {
   double distance = 0; // their descriptor distance
 };
 
-// Each chosen vertex of A matched to the vertex of B with the nearest descriptor.
+// Each chosen vertex of A matched to the vertex of B with the nearest descriptor. Throws
+// Error(kCancelled) once `cancel` fires (checked per point).
 std::vector<PointMatch> correspond(const Eigen::MatrixXd& descriptor_a,
                                    const Eigen::MatrixXd& descriptor_b,
-                                   const std::vector<int>& points_a);
+                                   const std::vector<int>& points_a,
+                                   const Cancellation& cancel = {});
 
 struct SegmentOptions {
   int k = 7;                       // segments (the paper's 7)
@@ -56,7 +62,8 @@ struct SegmentOptions {
 };
 
 // k-means labels (0..k-1) of [descriptor | weight · positions], positions of the unit-area mesh.
+// Throws Error(kCancelled) once `cancel` fires (checked at every k-means iteration).
 Eigen::VectorXi segment(const Eigen::MatrixXd& descriptor, const Eigen::MatrixXd& positions,
-                        const SegmentOptions& options = {});
+                        const SegmentOptions& options = {}, const Cancellation& cancel = {});
 
 }  // namespace shape

@@ -7,6 +7,7 @@
 
 #include "descriptors/spectral_signature.h"
 #include "util/error.h"
+#include "util/parallel.h"
 
 namespace shape {
 namespace {
@@ -141,6 +142,10 @@ void describe(const Eigen::MatrixXd& H, const std::vector<int>& samples, int m,
   }
   for (int a = 0; a < n; ++a) A(a, a) = -A.row(a).sum();
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(A, Eigen::EigenvaluesOnly);
+  if (es.info() != Eigen::Success)
+    throw Error(ErrorCode::kNumericalFailure,
+                "the eigenvalues of an FSG sample graph did not converge (non-finite HKS "
+                "features? check the eigenbasis)");
   Eigen::VectorXd mag = es.eigenvalues().cwiseAbs();
   std::sort(mag.data(), mag.data() + mag.size(), std::greater<double>());
   const double scale = separate ? n : n * level;
@@ -186,7 +191,8 @@ int fsgDimension(const Eigenbasis& basis, const FsgOptions& o) {
   return static_cast<int>(o.scales.size()) * (2 * hksCount(basis, o) + o.eigenvalues);
 }
 
-Eigen::MatrixXd fsgDescriptor(const Eigenbasis& basis, const FsgOptions& o) {
+Eigen::MatrixXd fsgDescriptor(const Eigenbasis& basis, const FsgOptions& o,
+                              const Cancellation& cancel) {
   if (o.scales.empty()) throw Error(ErrorCode::kInvalidArgument, "FSG needs at least one scale");
   for (double s : o.scales)
     if (!(s > 0) || s > 1)
@@ -202,17 +208,23 @@ Eigen::MatrixXd fsgDescriptor(const Eigenbasis& basis, const FsgOptions& o) {
   const int n = static_cast<int>(E.rows());
   Eigen::MatrixXd out(n, per * static_cast<int>(o.scales.size()));
   const RadiusSearch search(E);
+  cancel.check("the FSG descriptor");
+  ParallelErrors errors;  // allocations, a cancellation
 #pragma omp parallel for schedule(dynamic, 16)
   for (int i = 0; i < n; ++i) {
-    Eigen::RowVectorXd v(per);
-    for (size_t k = 0; k < o.scales.size(); ++k) {
-      const std::vector<int> nbhd = search.query(i, o.scales[k] * dmax, o.min_neighbourhood);
-      const std::vector<int> samples =
-          samplesOf(S, i, nbhd, o.samples, 2 * o.sample_radius * dmax);
-      describe(H, samples, o.eigenvalues, o.separate_variance_scale, v);
-      out.row(i).segment(static_cast<long>(k) * per, per) = v;
-    }
+    errors.run([&] {
+      if (i % 32 == 0) cancel.check("the FSG descriptor");  // ~30 ms of work per 32 vertices
+      Eigen::RowVectorXd v(per);
+      for (size_t k = 0; k < o.scales.size(); ++k) {
+        const std::vector<int> nbhd = search.query(i, o.scales[k] * dmax, o.min_neighbourhood);
+        const std::vector<int> samples =
+            samplesOf(S, i, nbhd, o.samples, 2 * o.sample_radius * dmax);
+        describe(H, samples, o.eigenvalues, o.separate_variance_scale, v);
+        out.row(i).segment(static_cast<long>(k) * per, per) = v;
+      }
+    });
   }
+  errors.rethrow();
   return out;
 }
 

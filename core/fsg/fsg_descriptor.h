@@ -25,6 +25,7 @@
 
 #include "descriptors/hks.h"
 #include "spectral/eigenbasis.h"
+#include "util/cancel.h"
 
 namespace shape {
 
@@ -73,7 +74,10 @@ std::vector<int> neighbourhood(const Eigen::MatrixXd& embedding, int i, double r
 int fsgDimension(const Eigenbasis& basis, const FsgOptions& options);
 
 // #V by fsgDimension: the descriptor of every vertex at every scale (OpenMP over vertices).
-Eigen::MatrixXd fsgDescriptor(const Eigenbasis& basis, const FsgOptions& options = {});
+// Throws Error(kInvalidArgument) for bad options, Error(kCancelled) once `cancel` fires
+// (checked every 32 vertices).
+Eigen::MatrixXd fsgDescriptor(const Eigenbasis& basis, const FsgOptions& options = {},
+                              const Cancellation& cancel = {});
 
 // The columns of scale number `scale` (0-based) of a descriptor matrix.
 Eigen::MatrixXd fsgScale(const Eigen::MatrixXd& descriptor, const Eigenbasis& basis,

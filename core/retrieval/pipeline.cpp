@@ -4,12 +4,14 @@
 #include <atomic>
 #include <fstream>
 #include <mutex>
+#include <new>
 #include <sstream>
 
 #include "descriptors/spectral_signature.h"
 #include "util/error.h"
 #include "util/file.h"
 #include "util/hash.h"
+#include "util/parallel.h"
 #include "util/timer.h"
 
 namespace shape {
@@ -66,8 +68,8 @@ EigenOptions eigenOptionsFor(const RetrievalOptions& options, int vertices) {
 }
 
 Eigenbasis spectrumOf(const std::string& bytes, const std::string& path,
-                      const RetrievalOptions& options, const SpectrumCache& cache,
-                      bool* cache_hit) {
+                      const RetrievalOptions& options, const SpectrumCache& cache, bool* cache_hit,
+                      const Cancellation& cancel) {
   EigenOptions keyed = options.eigen;
   keyed.k = options.eigen.k * 1000003 + static_cast<int>(options.k_fraction * 1e6);
   const std::string key = SpectrumCache::key(bytes, options.prepare, keyed);
@@ -79,10 +81,12 @@ Eigenbasis spectrumOf(const std::string& bytes, const std::string& path,
   try {
     const PreparedMesh pm =
         loadMeshFromBytes(bytes, formatFromPath(path), options.prepare);
-    Eigenbasis b = computeEigenbasis(pm.mesh, eigenOptionsFor(options, pm.mesh.numVertices()));
+    Eigenbasis b =
+        computeEigenbasis(pm.mesh, eigenOptionsFor(options, pm.mesh.numVertices()), cancel);
     cache.store(key, b);
     return b;
   } catch (const Error& e) {
+    if (e.code() == ErrorCode::kCancelled) throw;
     throw Error(e.code(), path + ": " + e.what());
   }
 }
@@ -128,8 +132,10 @@ std::vector<int> channelDimensions(const RetrievalOptions& options) {
   return dims;
 }
 
-Eigen::MatrixXd pointDescriptor(const Eigenbasis& basis, const RetrievalOptions& options) {
-  if (options.descriptor.type == DescriptorType::kFsg) return fsgDescriptor(basis, options.fsg);
+Eigen::MatrixXd pointDescriptor(const Eigenbasis& basis, const RetrievalOptions& options,
+                                const Cancellation& cancel) {
+  if (options.descriptor.type == DescriptorType::kFsg)
+    return fsgDescriptor(basis, options.fsg, cancel);
   if (options.fused.empty()) return computeDescriptor(basis, options.descriptor);
   std::vector<Eigen::MatrixXd> parts;
   Eigen::Index width = 0;
@@ -190,7 +196,7 @@ Eigen::VectorXd shapePyramid(const Eigenbasis& basis, const Eigen::MatrixXd& des
 }
 
 Vocabulary trainInHashOrder(const std::vector<TrainingShape>& shapes,
-                            const RetrievalOptions& options) {
+                            const RetrievalOptions& options, const Cancellation& cancel) {
   std::vector<size_t> order(shapes.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;
   std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
@@ -199,7 +205,7 @@ Vocabulary trainInHashOrder(const std::vector<TrainingShape>& shapes,
   std::vector<Eigen::MatrixXd> sorted;
   sorted.reserve(order.size());
   for (size_t i : order) sorted.push_back(*shapes[i].descriptor);
-  Vocabulary v = trainVocabulary(sorted, options.vocabulary, channelDimensions(options));
+  Vocabulary v = trainVocabulary(sorted, options.vocabulary, channelDimensions(options), cancel);
   if (v.channels.size() < 2) return v;
 
   // Channel weights: the channels' pyramids alone (weight 1), mean distance over the pairs
@@ -208,17 +214,22 @@ Vocabulary trainInHashOrder(const std::vector<TrainingShape>& shapes,
   const size_t S = std::min(order.size(), kCalibrationShapes);
   const int C = static_cast<int>(v.channels.size());
   std::vector<std::vector<Eigen::VectorXd>> pyr(C, std::vector<Eigen::VectorXd>(S));
+  ParallelErrors errors;  // a malformed shape (φ_2 of the wrong size), an allocation, a cancel
 #pragma omp parallel for schedule(dynamic, 4)
   for (int i = 0; i < static_cast<int>(S); ++i) {
-    const TrainingShape& t = shapes[order[i]];
-    std::vector<Eigen::VectorXd> parts =
-        channelPyramids(encode(*t.descriptor, v, options.coding), *t.phi2,
-                        options.area_weighted ? t.mass : nullptr, v, options.pyramid.levels);
-    for (int c = 0; c < C; ++c) pyr[c][i] = std::move(parts[c]);
+    errors.run([&] {
+      cancel.check("training the vocabulary");
+      const TrainingShape& t = shapes[order[i]];
+      std::vector<Eigen::VectorXd> parts =
+          channelPyramids(encode(*t.descriptor, v, options.coding), *t.phi2,
+                          options.area_weighted ? t.mass : nullptr, v, options.pyramid.levels);
+      for (int c = 0; c < C; ++c) pyr[c][i] = std::move(parts[c]);
+    });
   }
+  errors.rethrow();
   std::vector<double> mean(C, 0.0);
   for (int c = 0; c < C; ++c) {
-    const Eigen::MatrixXd D = distanceMatrix(pyr[c], v.channels[c].words, options.pyramid);
+    const Eigen::MatrixXd D = distanceMatrix(pyr[c], v.channels[c].words, options.pyramid, cancel);
     mean[c] = S > 1 ? D.sum() / (static_cast<double>(S) * (S - 1)) : 0.0;
   }
   double overall = 0;
@@ -229,35 +240,48 @@ Vocabulary trainInHashOrder(const std::vector<TrainingShape>& shapes,
 }
 
 Eigen::MatrixXd distanceMatrix(const std::vector<Eigen::VectorXd>& pyramids, int words,
-                               const PyramidOptions& options) {
+                               const PyramidOptions& options, const Cancellation& cancel) {
   const int N = static_cast<int>(pyramids.size());
   Eigen::MatrixXd D = Eigen::MatrixXd::Zero(N, N);
+  ParallelErrors errors;  // a vector that does not fit the layout, a cancellation
 #pragma omp parallel for schedule(dynamic, 8)
-  for (int i = 0; i < N; ++i)
-    for (int j = i + 1; j < N; ++j) D(i, j) = pyramidDistance(pyramids[i], pyramids[j], words, options);
+  for (int i = 0; i < N; ++i) {
+    errors.run([&] {
+      cancel.check("the distance matrix");
+      for (int j = i + 1; j < N; ++j)
+        D(i, j) = pyramidDistance(pyramids[i], pyramids[j], words, options);
+    });
+  }
+  errors.rethrow();
   for (int i = 0; i < N; ++i)
     for (int j = 0; j < i; ++j) D(i, j) = D(j, i);
   return D;
 }
 
-Eigen::MatrixXd expandQueries(const Eigen::MatrixXd& D, int m) {
+Eigen::MatrixXd expandQueries(const Eigen::MatrixXd& D, int m, const Cancellation& cancel) {
   const int N = static_cast<int>(D.rows());
   if (m <= 0 || N < 2) return D;
   m = std::min(m, N - 1);
   Eigen::MatrixXd E(N, N);
+  ParallelErrors errors;  // allocations, a cancellation
 #pragma omp parallel for schedule(dynamic, 8)
   for (int q = 0; q < N; ++q) {
-    const std::vector<int> ranked = rankQuery(D, q);
-    Eigen::RowVectorXd acc = D.row(q);
-    for (int i = 0; i < m; ++i) acc += D.row(ranked[i]);
-    E.row(q) = acc / (m + 1);
-    E(q, q) = 0;
+    errors.run([&] {
+      cancel.check("the query expansion");
+      const std::vector<int> ranked = rankQuery(D, q);
+      Eigen::RowVectorXd acc = D.row(q);
+      for (int i = 0; i < m; ++i) acc += D.row(ranked[i]);
+      E.row(q) = acc / (m + 1);
+      E(q, q) = 0;
+    });
   }
+  errors.rethrow();
   return E;
 }
 
 EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions& options,
-                                 const SpectrumCache& cache, const ProgressFn& progress) {
+                                 const SpectrumCache& cache, const ProgressFn& progress,
+                                 const Cancellation& cancel) {
   const int N = static_cast<int>(dataset.items.size());
   EvaluationResult res;
   res.shapes = N;
@@ -265,35 +289,53 @@ EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions&
 
   std::vector<Eigenbasis> bases(N);
   std::vector<std::string> errors(N), hashes(N);
+  std::vector<ErrorCode> codes(N, ErrorCode::kInvalidMesh);
   std::atomic<int> done{0}, hits{0};
   std::mutex progress_mutex;
+  // A shape's own failure is kept to be reported in order below; a cancellation, an
+  // allocation failure or a throwing progress callback stops the loop.
+  ParallelErrors stop;
 #pragma omp parallel for schedule(dynamic, 1)
   for (int i = 0; i < N; ++i) {
-    try {
-      const std::string bytes = readFileBytes(dataset.items[i].path, "mesh file");
-      bool hit = false;
-      hashes[i] = contentHash(bytes);
-      bases[i] = spectrumOf(bytes, dataset.items[i].path, options, cache, &hit);
-      if (hit) ++hits;
-    } catch (const Error& e) {
-      errors[i] = e.what();
-    } catch (const std::exception& e) {
-      errors[i] = dataset.items[i].path + ": " + e.what();
-    }
-    const int d = ++done;
-    if (progress) {
-      std::lock_guard<std::mutex> lock(progress_mutex);
-      progress("spectra", d, N);
-    }
+    stop.run([&] {
+      cancel.check("the evaluation");
+      try {
+        const std::string bytes = readFileBytes(dataset.items[i].path, "mesh file");
+        bool hit = false;
+        hashes[i] = contentHash(bytes);
+        bases[i] = spectrumOf(bytes, dataset.items[i].path, options, cache, &hit, cancel);
+        if (hit) ++hits;
+      } catch (const Error& e) {
+        if (e.code() == ErrorCode::kCancelled) throw;
+        errors[i] = e.what();
+        codes[i] = e.code();
+      } catch (const std::bad_alloc&) {
+        throw;
+      } catch (const std::exception& e) {
+        errors[i] = dataset.items[i].path + ": " + e.what();
+      }
+      const int d = ++done;
+      if (progress) {
+        std::lock_guard<std::mutex> lock(progress_mutex);
+        progress("spectra", d, N);
+      }
+    });
   }
+  stop.rethrow();
   for (int i = 0; i < N; ++i)
-    if (!errors[i].empty()) throw Error(ErrorCode::kInvalidMesh, errors[i]);
+    if (!errors[i].empty()) throw Error(codes[i], errors[i]);
   res.cache_hits = hits;
   res.seconds["spectra"] = watch.lap();
 
   std::vector<Eigen::MatrixXd> desc(N);
 #pragma omp parallel for schedule(dynamic, 4)
-  for (int i = 0; i < N; ++i) desc[i] = pointDescriptor(bases[i], options);
+  for (int i = 0; i < N; ++i) {
+    stop.run([&] {
+      cancel.check("the evaluation");
+      desc[i] = pointDescriptor(bases[i], options, cancel);
+    });
+  }
+  stop.rethrow();
   res.seconds["descriptors"] = watch.lap();
   if (progress) progress("descriptors", N, N);
 
@@ -303,20 +345,28 @@ EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions&
     phi2[i] = secondEigenvector(bases[i]);
     training[i] = {&desc[i], &phi2[i], &bases[i].mass, hashes[i]};
   }
-  res.vocabulary = trainInHashOrder(training, options);
+  res.vocabulary = trainInHashOrder(training, options, cancel);
   res.vocabulary.descriptor = describeOptions(options);
   res.seconds["vocabulary"] = watch.lap();
   if (progress) progress("vocabulary", 1, 1);
 
   std::vector<Eigen::VectorXd> pyramids(N);
 #pragma omp parallel for schedule(dynamic, 4)
-  for (int i = 0; i < N; ++i) pyramids[i] = shapePyramid(bases[i], desc[i], res.vocabulary, options);
+  for (int i = 0; i < N; ++i) {
+    stop.run([&] {
+      cancel.check("the evaluation");
+      pyramids[i] = shapePyramid(bases[i], desc[i], res.vocabulary, options);
+    });
+  }
+  stop.rethrow();
   res.seconds["histograms"] = watch.lap();
   if (progress) progress("histograms", N, N);
 
-  res.distances = expandQueries(distanceMatrix(pyramids, res.vocabulary.size(), options.pyramid),
-                                options.query_expansion);
+  res.distances =
+      expandQueries(distanceMatrix(pyramids, res.vocabulary.size(), options.pyramid, cancel),
+                    options.query_expansion, cancel);
   res.seconds["distances"] = watch.lap();
+  cancel.check("the evaluation");
 
   std::vector<int> labels(N);
   for (int i = 0; i < N; ++i) labels[i] = dataset.items[i].label;

@@ -18,6 +18,7 @@
 #include "retrieval/measures.h"
 #include "retrieval/spectrum_cache.h"
 #include "spectral/eigenbasis.h"
+#include "util/cancel.h"
 
 namespace shape {
 
@@ -72,9 +73,10 @@ Eigen::VectorXd secondEigenvector(const Eigenbasis& basis);
 EigenOptions eigenOptionsFor(const RetrievalOptions& options, int vertices);
 
 // Spectrum of a mesh file's bytes, from the cache when there. `path` is only for messages.
+// Error(kCancelled) from `cancel` passes through unchanged.
 Eigenbasis spectrumOf(const std::string& bytes, const std::string& path,
                       const RetrievalOptions& options, const SpectrumCache& cache,
-                      bool* cache_hit = nullptr);
+                      bool* cache_hit = nullptr, const Cancellation& cancel = {});
 
 // One DescriptorOptions per channel: descriptor, then a copy for each fused type.
 std::vector<DescriptorOptions> channelOptions(const RetrievalOptions& options);
@@ -89,7 +91,9 @@ void setDescriptorChannels(RetrievalOptions& options, const std::string& names);
 std::vector<int> channelDimensions(const RetrievalOptions& options);
 
 // The point signature the options name, FSG included (#V by d); fused channels side by side.
-Eigen::MatrixXd pointDescriptor(const Eigenbasis& basis, const RetrievalOptions& options);
+// `cancel` reaches the FSG descriptor (the others take milliseconds).
+Eigen::MatrixXd pointDescriptor(const Eigenbasis& basis, const RetrievalOptions& options,
+                                const Cancellation& cancel = {});
 
 // The pyramid vector of one shape from its descriptor, φ_2 and (when area weighted) its
 // masses: codes, then one pyramid per channel, each multiplied by its channel weight and
@@ -114,18 +118,21 @@ struct TrainingShape {
 // (the service and evaluate --local then agree whatever order shapes were ingested in).
 // With fused channels, each channel's weight is then set to (mean over channels of the mean
 // distance) / (this channel's mean distance), the mean distances taken over the pairs of the
-// first 200 shapes in that order.
+// first 200 shapes in that order. Throws Error(kCancelled) once `cancel` fires (checked per
+// shape and in k-means).
 Vocabulary trainInHashOrder(const std::vector<TrainingShape>& shapes,
-                            const RetrievalOptions& options);
+                            const RetrievalOptions& options, const Cancellation& cancel = {});
 
-// N by N distances between pyramid vectors (symmetric, zero diagonal).
+// N by N distances between pyramid vectors (symmetric, zero diagonal). Throws
+// Error(kInvalidArgument) when a vector does not fit the layout, Error(kCancelled) once
+// `cancel` fires (checked per row).
 Eigen::MatrixXd distanceMatrix(const std::vector<Eigen::VectorXd>& pyramids, int words,
-                               const PyramidOptions& options);
+                               const PyramidOptions& options, const Cancellation& cancel = {});
 
 // Query expansion over an all-pairs matrix: row q becomes (D(q, ·) + Σ_{i<m} D(n_i, ·)) / (m+1)
 // for q's m nearest n_i (rankQuery order: the query excluded, ties by index); the diagonal
-// stays 0. m = 0 returns D.
-Eigen::MatrixXd expandQueries(const Eigen::MatrixXd& D, int m);
+// stays 0. m = 0 returns D. Throws Error(kCancelled) once `cancel` fires (checked per row).
+Eigen::MatrixXd expandQueries(const Eigen::MatrixXd& D, int m, const Cancellation& cancel = {});
 
 struct EvaluationResult {
   RetrievalReport report;
@@ -141,8 +148,12 @@ struct EvaluationResult {
 using ProgressFn = std::function<void(const std::string&, int, int)>;
 
 // The whole SHREC-style evaluation in-process: every shape a query against the rest. The
-// vocabulary is trained on every shape of the set (no labels are used to train it).
+// vocabulary is trained on every shape of the set (no labels are used to train it). A shape
+// that cannot be read or solved throws Error with its code (kInvalidMesh for anything that
+// is not an Error) and its path; Error(kCancelled) once `cancel` fires (checked in every
+// stage, inside each eigen-solve); std::bad_alloc passes through.
 EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions& options,
-                                 const SpectrumCache& cache, const ProgressFn& progress = {});
+                                 const SpectrumCache& cache, const ProgressFn& progress = {},
+                                 const Cancellation& cancel = {});
 
 }  // namespace shape

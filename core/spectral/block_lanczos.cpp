@@ -1,20 +1,20 @@
 #include "spectral/block_lanczos.h"
 
+#include <omp.h>
+
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numeric>
 #include <random>
 #include <vector>
 
-#include <omp.h>
-
 #include "util/error.h"
+#include "util/parallel.h"
 #include "util/timer.h"
-#include <cstdio>
-#include <cstdlib>
 
 namespace shape {
 namespace {
@@ -90,11 +90,15 @@ class BlockSolver {
     W.resize(X.rows(), X.cols());
     const int cols = static_cast<int>(X.cols());
     const int parts = omp_in_parallel() ? 1 : std::max(1, std::min(cols, omp_get_max_threads()));
+    ParallelErrors errors;  // the part's work block can fail to allocate
 #pragma omp parallel for num_threads(parts) schedule(static)
     for (int t = 0; t < parts; ++t) {
-      const int c0 = cols * t / parts, c1 = cols * (t + 1) / parts;
-      apply(sqrtM, X, W, c0, c1 - c0);
+      errors.run([&] {
+        const int c0 = cols * t / parts, c1 = cols * (t + 1) / parts;
+        apply(sqrtM, X, W, c0, c1 - c0);
+      });
     }
+    errors.rethrow();
   }
 
  private:
@@ -122,25 +126,29 @@ void gramSchmidtSweep(const Eigen::MatrixXd& Q, int p, Eigen::MatrixXd& W,
   constexpr int kGroups = 8;
   const int groups = std::min(kGroups, chunks);
   std::vector<Eigen::MatrixXd> partial(project ? groups : 0);
+  ParallelErrors errors;  // `local` can fail to allocate
 #pragma omp parallel for schedule(static)
   for (int g = 0; g < groups; ++g) {
-    Eigen::MatrixXd local = Eigen::MatrixXd::Zero(project ? p : 0, b);
-    for (int c = chunks * g / groups; c < chunks * (g + 1) / groups; ++c) {
-      const int r0 = c * chunk, len = std::min(chunk, n - r0);
-      auto Wc = W.middleRows(r0, len);
-      if (subtract)
-        for (int j = 0; j < p; ++j) {
-          const auto q = Q.col(j).segment(r0, len);
-          for (int col = 0; col < b; ++col) Wc.col(col) -= (*subtract)(j, col) * q;
-        }
-      if (project)
-        for (int j = 0; j < p; ++j) {
-          const auto q = Q.col(j).segment(r0, len);
-          for (int col = 0; col < b; ++col) local(j, col) += q.dot(Wc.col(col));
-        }
-    }
-    if (project) partial[g] = std::move(local);
+    errors.run([&] {
+      Eigen::MatrixXd local = Eigen::MatrixXd::Zero(project ? p : 0, b);
+      for (int c = chunks * g / groups; c < chunks * (g + 1) / groups; ++c) {
+        const int r0 = c * chunk, len = std::min(chunk, n - r0);
+        auto Wc = W.middleRows(r0, len);
+        if (subtract)
+          for (int j = 0; j < p; ++j) {
+            const auto q = Q.col(j).segment(r0, len);
+            for (int col = 0; col < b; ++col) Wc.col(col) -= (*subtract)(j, col) * q;
+          }
+        if (project)
+          for (int j = 0; j < p; ++j) {
+            const auto q = Q.col(j).segment(r0, len);
+            for (int col = 0; col < b; ++col) local(j, col) += q.dot(Wc.col(col));
+          }
+      }
+      if (project) partial[g] = std::move(local);
+    });
   }
+  errors.rethrow();
   if (project) {
     *project = Eigen::MatrixXd::Zero(p, b);
     for (const auto& part : partial) *project += part;
@@ -167,7 +175,8 @@ void thinQR(const Eigen::MatrixXd& W, Eigen::MatrixXd& Q, Eigen::MatrixXd& R) {
 }  // namespace
 
 BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& M, int k,
-                                        const BlockLanczosOptions& options) {
+                                        const BlockLanczosOptions& options,
+                                        const Cancellation& cancel) {
   const int n = static_cast<int>(C.rows());
   const int b = std::max(1, std::min(options.block_size, n / 4));
   BlockLanczosResult res;
@@ -179,11 +188,14 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
     return res;
   }
 
+  // The factorization cannot be interrupted (about 0.5 s at 50,000 vertices): check around it.
+  cancel.check("the eigen-solve");
   Stopwatch fsw;
   LDLT ldlt(shifted(C, M, options.sigma));
-  if (std::getenv("SHAPE_LANCZOS_PROFILE"))
+  if (options.profile)
     std::fprintf(stderr, "factorize %.3f nnz(L) %ld\n", fsw.lap(),
                  static_cast<long>(ldlt.matrixL().nestedExpression().nonZeros()));
+  cancel.check("the eigen-solve");
   if (ldlt.info() != Eigen::Success)
     throw Error(ErrorCode::kNumericalFailure,
                 "the LDLT factorization of C - σM failed (is the mesh degenerate?)");
@@ -211,6 +223,7 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
   double t_apply = 0, t_gs = 0, t_qr = 0, t_rr = 0;
   Stopwatch sw;
   for (int j = 0;; ++j) {
+    cancel.check("the eigen-solve");  // one block step: ~0.1 s at 50,000 vertices
     sw.lap();
     solver.apply(sqrtM, Q.middleCols(j * b, b), W);
     t_apply += sw.lap();
@@ -246,6 +259,11 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
       next_check = p + std::max(2 * b, p / 12);
       const Eigen::MatrixXd Hp = 0.5 * (H.topLeftCorner(p, p) + H.topLeftCorner(p, p).transpose());
       Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Hp);
+      if (es.info() != Eigen::Success) {
+        res.message = "the projected " + std::to_string(p) + " x " + std::to_string(p) +
+                      " eigenproblem of block Lanczos did not converge";
+        return res;
+      }
       theta = es.eigenvalues();  // ascending
       S = es.eigenvectors();
       // Wanted: the k largest θ (σ below the spectrum), or the k largest |θ| (the
@@ -276,9 +294,10 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
     p += b;
   }
 
-  if (std::getenv("SHAPE_LANCZOS_PROFILE"))
+  if (options.profile)
     std::fprintf(stderr, "lanczos n=%d p=%d apply %.3f gs %.3f qr %.3f rr %.3f\n", n, p, t_apply,
                  t_gs, t_qr, t_rr);
+  cancel.check("the eigen-solve");
   sw.lap();
   res.basis_size = p;
   // Ascending eigenvalues λ = σ + 1/θ.
@@ -292,8 +311,9 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
   }
   res.vectors = sqrtM.cwiseInverse().asDiagonal() * (Q.leftCols(p) * Sw);
 
-  if (std::getenv("SHAPE_LANCZOS_PROFILE")) std::fprintf(stderr, "ritz vectors %.3f\n", sw.lap());
+  if (options.profile) std::fprintf(stderr, "ritz vectors %.3f\n", sw.lap());
   if (res.converged && options.check_inertia && !options.nearest_to_sigma && k >= 2) {
+    cancel.check("the eigen-solve");
     // τ in the largest relative gap among the top few values; the number of negative pivots
     // of LDLᵀ(C - τM) is the number of eigenvalues below τ (Sylvester's law of inertia).
     int cut = k - 1;
@@ -304,6 +324,7 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
     }
     const double tau = 0.5 * (res.values[cut - 1] + res.values[cut]);
     LDLT indef(shifted(C, M, tau));
+    cancel.check("the eigen-solve");
     if (indef.info() == Eigen::Success) {
       const int below = static_cast<int>((indef.vectorD().array() < 0).count());
       if (below != cut) {
@@ -314,16 +335,18 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
       }
     }
   }
-  if (std::getenv("SHAPE_LANCZOS_PROFILE")) std::fprintf(stderr, "inertia %.3f\n", sw.lap());
+  if (options.profile) std::fprintf(stderr, "inertia %.3f\n", sw.lap());
   return res;
 }
 
 BlockLanczosResult blockLanczosSliced(const Sparse& C, const Eigen::VectorXd& M, int k,
-                                      const BlockLanczosOptions& options, int slices) {
+                                      const BlockLanczosOptions& options, int slices,
+                                      int concurrent, const Cancellation& cancel) {
   const int n = static_cast<int>(C.rows());
-  const bool profile = std::getenv("SHAPE_LANCZOS_PROFILE") != nullptr;
+  const bool profile = options.profile;
+  concurrent = std::max(1, concurrent);
   auto single = [&](const char* why) {
-    BlockLanczosResult r = blockLanczosSmallest(C, M, k, options);
+    BlockLanczosResult r = blockLanczosSmallest(C, M, k, options, cancel);
     if (profile) std::fprintf(stderr, "sliced: fell back (%s)\n", why);
     return r;
   };
@@ -345,8 +368,11 @@ BlockLanczosResult blockLanczosSliced(const Sparse& C, const Eigen::VectorXd& M,
     }
   }
   std::vector<BlockLanczosResult> part(slices);
-#pragma omp parallel for num_threads(2) schedule(dynamic, 1)
-  for (int i = 0; i < slices; ++i) part[i] = blockLanczosSmallest(C, M, want[i], opts[i]);
+  ParallelErrors errors;  // a cancellation, a failed factorization, an allocation
+#pragma omp parallel for num_threads(concurrent) schedule(dynamic, 1)
+  for (int i = 0; i < slices; ++i)
+    errors.run([&] { part[i] = blockLanczosSmallest(C, M, want[i], opts[i], cancel); });
+  errors.rethrow();
   for (int i = 0; i < slices; ++i)
     if (!part[i].converged) return single("a slice did not converge");
 
@@ -386,11 +412,17 @@ BlockLanczosResult blockLanczosSliced(const Sparse& C, const Eigen::VectorXd& M,
   }
   checks.push_back({0.5 * (merged[top - 1].first + merged[top].first), top});
   std::vector<int> below(checks.size(), -1);
-#pragma omp parallel for num_threads(2) schedule(dynamic, 1)
+#pragma omp parallel for num_threads(concurrent) schedule(dynamic, 1)
   for (int c = 0; c < static_cast<int>(checks.size()); ++c) {
-    LDLT f(shifted(C, M, checks[c].first));
-    if (f.info() == Eigen::Success) below[c] = static_cast<int>((f.vectorD().array() < 0).count());
+    errors.run([&] {
+      cancel.check("the eigen-solve");
+      LDLT f(shifted(C, M, checks[c].first));
+      if (f.info() == Eigen::Success)
+        below[c] = static_cast<int>((f.vectorD().array() < 0).count());
+    });
   }
+  errors.rethrow();
+  cancel.check("the eigen-solve");
   for (size_t c = 0; c < checks.size(); ++c) {
     if (profile)
       std::fprintf(stderr, "sliced: inertia at %g: %d below, expected %d\n", checks[c].first,

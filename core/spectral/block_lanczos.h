@@ -18,6 +18,8 @@
 #include <Eigen/SparseCore>
 #include <string>
 
+#include "util/cancel.h"
+
 namespace shape {
 
 struct BlockLanczosOptions {
@@ -29,6 +31,8 @@ struct BlockLanczosOptions {
   unsigned seed = 42;         // seed of the random start block
   bool nearest_to_sigma = false;  // the k eigenvalues nearest σ (σ inside the spectrum)
                                   // instead of the k smallest above it
+  bool profile = false;  // print each stage's time (factorization, Krylov steps, Ritz vectors,
+                         // inertia; the slices and their joins) to stderr
 };
 
 struct BlockLanczosResult {
@@ -41,18 +45,23 @@ struct BlockLanczosResult {
 };
 
 // Smallest k eigenpairs; never throws on non-convergence (see `converged`, `message`), throws
-// Error(kNumericalFailure) when C - σM cannot be factorized.
+// Error(kNumericalFailure) when C - σM cannot be factorized or the projected eigenproblem
+// fails, and Error(kCancelled) once `cancel` fires (checked at every block step and around
+// each factorization, which itself cannot be interrupted).
 BlockLanczosResult blockLanczosSmallest(const Eigen::SparseMatrix<double>& C,
                                         const Eigen::VectorXd& M, int k,
-                                        const BlockLanczosOptions& options = {});
+                                        const BlockLanczosOptions& options = {},
+                                        const Cancellation& cancel = {});
 
-// The same k smallest eigenpairs from `slices` slices of the spectrum, two solved at a time
-// (one per core): the lowest from below the spectrum, each other one nearest a shift placed
-// by Weyl's law, neighbours joined at a gap inside their overlap. Inertia counts at every
-// join and at the top verify that no eigenvalue was missed; when anything does not fit
-// (small k or n, no overlap, a miss) it falls back to blockLanczosSmallest.
+// The same k smallest eigenpairs from `slices` slices of the spectrum, `concurrent` of them
+// solved at a time (one thread each; the numbers do not depend on it): the lowest from below
+// the spectrum, each other one nearest a shift placed by Weyl's law, neighbours joined at a
+// gap inside their overlap. Inertia counts at every join and at the top verify that no
+// eigenvalue was missed; when anything does not fit (small k or n, no overlap, a miss) it
+// falls back to blockLanczosSmallest. Throws as blockLanczosSmallest does.
 BlockLanczosResult blockLanczosSliced(const Eigen::SparseMatrix<double>& C,
                                       const Eigen::VectorXd& M, int k,
-                                      const BlockLanczosOptions& options = {}, int slices = 2);
+                                      const BlockLanczosOptions& options = {}, int slices = 2,
+                                      int concurrent = 2, const Cancellation& cancel = {});
 
 }  // namespace shape

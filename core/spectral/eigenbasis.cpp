@@ -7,11 +7,15 @@
 // the positive definite C - σM kept for every application.
 #include "spectral/eigenbasis.h"
 
+#include <Spectra/SymEigsShiftSolver.h>
+
 #include <Eigen/Eigenvalues>
 #include <Eigen/SparseCholesky>
-#include <Spectra/SymEigsShiftSolver.h>
 #include <algorithm>
 #include <cmath>
+#include <new>
+#include <numeric>
+#include <vector>
 
 #include "spectral/block_lanczos.h"
 #include "util/error.h"
@@ -19,22 +23,28 @@
 namespace shape {
 namespace {
 
+// Spectra's operator. It checks the cancellation at every application, so a cancelled solve
+// leaves Spectra by an exception between two matrix-vector steps.
 class ShiftInvertOp {
  public:
   using Scalar = double;
-  ShiftInvertOp(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& M)
-      : C_(C), M_(M), sqrtM_(M.cwiseSqrt()) {}
+  ShiftInvertOp(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& M,
+                const Cancellation& cancel)
+      : C_(C), M_(M), sqrtM_(M.cwiseSqrt()), cancel_(cancel) {}
   Eigen::Index rows() const { return C_.rows(); }
   Eigen::Index cols() const { return C_.cols(); }
   void set_shift(double sigma) {
     Eigen::SparseMatrix<double> K = C_;
     for (Eigen::Index i = 0; i < K.rows(); ++i) K.coeffRef(i, i) -= sigma * M_[i];
+    cancel_.check("the eigen-solve");
     ldlt_.compute(K);
+    cancel_.check("the eigen-solve");
     if (ldlt_.info() != Eigen::Success)
       throw Error(ErrorCode::kNumericalFailure,
                   "the Cholesky factorization of C - σM failed (is the mesh degenerate?)");
   }
   void perform_op(const double* x_in, double* y_out) const {
+    cancel_.check("the eigen-solve");
     Eigen::Map<const Eigen::VectorXd> x(x_in, rows());
     Eigen::Map<Eigen::VectorXd> y(y_out, rows());
     y = sqrtM_.cwiseProduct(ldlt_.solve(sqrtM_.cwiseProduct(x)));
@@ -44,8 +54,50 @@ class ShiftInvertOp {
   const Eigen::SparseMatrix<double>& C_;
   const Eigen::VectorXd& M_;
   Eigen::VectorXd sqrtM_;
+  const Cancellation& cancel_;
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt_;
 };
+
+// Connected components of the graph of C's off-diagonal pattern: the mesh's pieces (the
+// cotangent assembly stores every edge, even one whose weight is 0).
+int componentsOf(const Eigen::SparseMatrix<double>& C) {
+  std::vector<int> parent(static_cast<size_t>(C.rows()));
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int v) {
+    while (parent[v] != v) v = parent[v] = parent[parent[v]];
+    return v;
+  };
+  for (Eigen::Index j = 0; j < C.outerSize(); ++j)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(C, j); it; ++it) {
+      const int a = find(static_cast<int>(it.row())), b = find(static_cast<int>(it.col()));
+      if (a != b) parent[std::max(a, b)] = std::min(a, b);
+    }
+  int count = 0;
+  for (int v = 0; v < static_cast<int>(parent.size()); ++v) count += find(v) == v;
+  return count;
+}
+
+// Why an iterative solve failed, as a user can act on it. Each connected component adds a
+// copy of the eigenvalue 0, and identical pieces repeat every eigenvalue; a Krylov method is
+// only sure to find as many copies of an eigenvalue as its block size (block Lanczos) or 1
+// (Spectra), beyond that it depends on rounding.
+std::string failureReason(const Eigen::SparseMatrix<double>& C, int block_size,
+                          const std::string& detail) {
+  const int pieces = componentsOf(C);
+  if (pieces > block_size)
+    return "the mesh has " + std::to_string(pieces) +
+           " connected components, so its spectrum starts with " + std::to_string(pieces) +
+           " copies of the eigenvalue 0, but the eigen-solver is only sure to find " +
+           std::to_string(block_size) + (block_size == 1 ? " copy" : " copies") +
+           " of a repeated eigenvalue: keep the largest component, or remove the "
+           "small or duplicated pieces, and try again (" +
+           detail + ")";
+  if (pieces > 1)
+    return detail + " (the mesh has " + std::to_string(pieces) +
+           " connected components; identical pieces repeat every eigenvalue, which the solver "
+           "may fail to resolve: remove duplicated pieces)";
+  return detail;
+}
 
 void checkResult(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& M,
                  const EigenOptions& options, Eigenbasis& basis) {
@@ -93,7 +145,7 @@ Eigenbasis solveDense(const Eigen::SparseMatrix<double>& C, const Eigen::VectorX
 }  // namespace
 
 Eigenbasis computeEigenbasis(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& M,
-                             const EigenOptions& options) {
+                             const EigenOptions& options, const Cancellation& cancel) {
   const int n = static_cast<int>(C.rows());
   if (n < 3) throw Error(ErrorCode::kInvalidArgument, "the mesh needs at least 3 vertices");
   if (options.k < 1) throw Error(ErrorCode::kInvalidArgument, "k must be at least 1");
@@ -108,25 +160,30 @@ Eigenbasis computeEigenbasis(const Eigen::SparseMatrix<double>& C, const Eigen::
 
   Eigenbasis basis;
   const double sigma = options.shift / area;
+  cancel.check("the eigen-solve");
   if (n < options.dense_below || ncv >= n || ncv <= k) {
-    basis = solveDense(C, M, k);
+    basis = solveDense(C, M, k);  // small n (or k near n): checked before and after only
   } else if (options.solver == EigenSolver::kBlockLanczos) {
     BlockLanczosOptions bo;
     bo.block_size = options.block_size;
     bo.sigma = sigma;
     bo.tolerance = 10 * options.tolerance;
-    BlockLanczosResult r = options.slices >= 2 ? blockLanczosSliced(C, M, k, bo, options.slices)
-                                               : blockLanczosSmallest(C, M, k, bo);
+    bo.profile = options.profile;
+    BlockLanczosResult r =
+        options.slices >= 2
+            ? blockLanczosSliced(C, M, k, bo, options.slices, options.concurrent_slices, cancel)
+            : blockLanczosSmallest(C, M, k, bo, cancel);
     if (!r.converged) {  // one retry with a wider block and a larger basis
       bo.block_size *= 2;
       bo.max_basis = std::min(n - bo.block_size, 6 * k + 8 * bo.block_size);
       const std::string first = r.message;
-      r = blockLanczosSmallest(C, M, k, bo);
+      r = blockLanczosSmallest(C, M, k, bo, cancel);
       if (!r.converged)
         throw Error(ErrorCode::kNumericalFailure,
-                    "the eigen-solver did not converge for k = " + std::to_string(k) + ": " +
-                        first + "; with block size " + std::to_string(bo.block_size) + ": " +
-                        r.message);
+                    failureReason(C, bo.block_size,
+                                  "the eigen-solver did not converge for k = " + std::to_string(k) +
+                                      ": " + first + "; with block size " +
+                                      std::to_string(bo.block_size) + ": " + r.message));
     }
     basis.values = std::move(r.values);
     basis.vectors = std::move(r.vectors);
@@ -134,20 +191,33 @@ Eigenbasis computeEigenbasis(const Eigen::SparseMatrix<double>& C, const Eigen::
     basis.basis_size = r.basis_size;
     basis.method = "block-lanczos";
   } else {
-    ShiftInvertOp op(C, M);
-    Spectra::SymEigsShiftSolver<ShiftInvertOp> solver(op, k, ncv, sigma);
-    solver.init();
-    solver.compute(Spectra::SortRule::LargestMagn, options.max_restarts, options.tolerance,
-                   Spectra::SortRule::SmallestAlge);
-    if (solver.info() != Spectra::CompInfo::Successful)
+    ShiftInvertOp op(C, M, cancel);
+    // Spectra reports bad arguments and a failed tridiagonal eigen-decomposition as standard
+    // exceptions; ours (Error, std::bad_alloc) pass through, the rest are numerical failures.
+    try {
+      Spectra::SymEigsShiftSolver<ShiftInvertOp> solver(op, k, ncv, sigma);
+      solver.init();
+      solver.compute(Spectra::SortRule::LargestMagn, options.max_restarts, options.tolerance,
+                     Spectra::SortRule::SmallestAlge);
+      if (solver.info() != Spectra::CompInfo::Successful)
+        throw Error(
+            ErrorCode::kNumericalFailure,
+            failureReason(C, 1,
+                          "the Lanczos eigen-solver did not converge for k = " + std::to_string(k) +
+                              " within " + std::to_string(options.max_restarts) +
+                              " restarts (ncv = " + std::to_string(ncv) + "); try a larger ncv"));
+      basis.values = solver.eigenvalues();
+      basis.vectors = M.cwiseSqrt().cwiseInverse().asDiagonal() * solver.eigenvectors();
+      basis.restarts = static_cast<int>(solver.num_iterations());
+      basis.operator_applications = static_cast<int>(solver.num_operations());
+    } catch (const Error&) {
+      throw;
+    } catch (const std::bad_alloc&) {
+      throw;
+    } catch (const std::exception& e) {
       throw Error(ErrorCode::kNumericalFailure,
-                  "the Lanczos eigen-solver did not converge for k = " + std::to_string(k) +
-                      " within " + std::to_string(options.max_restarts) +
-                      " restarts (ncv = " + std::to_string(ncv) + "); try a larger ncv");
-    basis.values = solver.eigenvalues();
-    basis.vectors = M.cwiseSqrt().cwiseInverse().asDiagonal() * solver.eigenvectors();
-    basis.restarts = static_cast<int>(solver.num_iterations());
-    basis.operator_applications = static_cast<int>(solver.num_operations());
+                  failureReason(C, 1, std::string("the Lanczos eigen-solver failed: ") + e.what()));
+    }
     basis.method = "spectra-lanczos";
     // Sort ascending explicitly (Spectra's order is by the shifted values).
     std::vector<int> order(k);
@@ -163,13 +233,15 @@ Eigenbasis computeEigenbasis(const Eigen::SparseMatrix<double>& C, const Eigen::
     basis.values = v;
     basis.vectors = V;
   }
+  cancel.check("the eigen-solve");
   basis.mass = M;
   checkResult(C, M, options, basis);
   return basis;
 }
 
-Eigenbasis computeEigenbasis(const Mesh& mesh, const EigenOptions& options) {
-  return computeEigenbasis(cotanStiffness(mesh), lumpedMass(mesh, options.mass), options);
+Eigenbasis computeEigenbasis(const Mesh& mesh, const EigenOptions& options,
+                             const Cancellation& cancel) {
+  return computeEigenbasis(cotanStiffness(mesh), lumpedMass(mesh, options.mass), options, cancel);
 }
 
 }  // namespace shape

@@ -7,6 +7,7 @@
 
 #include "mesh/mesh.h"
 #include "spectral/laplacian.h"
+#include "util/cancel.h"
 
 namespace shape {
 
@@ -21,14 +22,17 @@ struct EigenOptions {
   double shift = -0.01;        // shift-invert σ, for a unit-area mesh (scaled by 1/area)
   EigenSolver solver = EigenSolver::kBlockLanczos;
   int block_size = 6;          // block Lanczos block size (largest safe multiplicity)
-  int slices = 2;              // block Lanczos: >= 2 = that many slices of the spectrum, two
-                               // at once on two cores (verified by inertia counts); 1 = one solve
+  int slices = 2;              // block Lanczos: >= 2 = that many slices of the spectrum
+                               // (verified by inertia counts); 1 = one solve
+  int concurrent_slices = 2;   // slices solved at once, one thread each (1 = one after the
+                               // other, each on every core); the numbers do not depend on it
   int ncv = 0;                 // Spectra's Krylov subspace size; 0 = max(2k+1, k+40)
   int max_restarts = 1000;     // Spectra's restarts before giving up
   double tolerance = 1e-10;    // Spectra: relative Ritz-value tolerance; block Lanczos:
                                // 10 x this bounds ‖Ty - θy‖ / θ
   int dense_below = 800;       // meshes with fewer vertices use a dense solver (exact, faster)
   double max_relative_residual = 1e-6;  // a larger residual is reported as a failure
+  bool profile = false;                 // block Lanczos: print each stage's time to stderr
 };
 
 // Result of one solve. Conventions: eigenvalues ascending, λ_1 ≈ 0 with a constant φ_1 on a
@@ -50,12 +54,18 @@ struct Eigenbasis {
 };
 
 // Solves for the smallest min(k, n-1) eigenpairs. Throws Error(kNumericalFailure) with the
-// reason when the solver does not converge or the residual check fails, and
-// Error(kInvalidArgument) for k < 1 or a mesh of fewer than 3 vertices.
-Eigenbasis computeEigenbasis(const Mesh& mesh, const EigenOptions& options = {});
+// reason when a factorization fails, the solver does not converge (e.g. on a mesh of more
+// connected components, or more identical pieces, than the block Lanczos block size: the
+// message says so) or the residual check fails; Error(kInvalidArgument) for k < 1 or a mesh
+// of fewer than 3 vertices; Error(kCancelled) once `cancel` fires (checked at every Lanczos
+// step or operator application, and around each sparse factorization, which cannot be
+// interrupted; the dense solver for small meshes is only checked before and after).
+// std::bad_alloc passes through.
+Eigenbasis computeEigenbasis(const Mesh& mesh, const EigenOptions& options = {},
+                             const Cancellation& cancel = {});
 
 // The same from assembled operators (C #V by #V, M as its #V diagonal).
 Eigenbasis computeEigenbasis(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& M,
-                             const EigenOptions& options = {});
+                             const EigenOptions& options = {}, const Cancellation& cancel = {});
 
 }  // namespace shape
