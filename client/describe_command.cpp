@@ -47,8 +47,7 @@ int runDescribe(const DescribeArgs& args, std::ostream& out, std::ostream& err) 
                       {"unreferenced_vertices", pm.repairs.unreferenced_vertices},
                       {"degenerate_faces", pm.repairs.degenerate_faces},
                       {"duplicate_faces", pm.repairs.duplicate_faces},
-                      {"polygons_triangulated", pm.read.polygons_triangulated},
-                      {"nonmanifold_faces_dropped", pm.read.nonmanifold_faces_dropped}};
+                      {"polygons_triangulated", pm.read.polygons_triangulated}};
       j["eigenvalues"] = std::vector<double>(basis.values.data(),
                                              basis.values.data() + basis.values.size());
       j["max_residual"] = basis.max_residual;
@@ -72,9 +71,6 @@ int runDescribe(const DescribeArgs& args, std::ostream& out, std::ostream& err) 
     auto repairs = pm.repairs.describe();
     if (pm.read.polygons_triangulated)
       repairs.push_back("triangulated polygons: " + std::to_string(pm.read.polygons_triangulated));
-    if (pm.read.nonmanifold_faces_dropped)
-      repairs.push_back("dropped non-manifold faces: " +
-                        std::to_string(pm.read.nonmanifold_faces_dropped));
     out << "  repairs: " << (repairs.empty() ? "none" : "") << "\n";
     for (const auto& r : repairs) out << "    " << r << "\n";
     out << "  eigenvalues (" << basis.size() << ", unit-area mesh, " << basis.method << "):\n";

@@ -36,9 +36,10 @@ PreparedMesh prepareMesh(const Mesh& raw, const PrepareOptions& options) {
   return out;
 }
 
-PreparedMesh loadMesh(const std::string& path, const PrepareOptions& options) {
+PreparedMesh loadMesh(const std::string& path, const PrepareOptions& options,
+                      const ReadLimits& limits) {
   ReadReport read;
-  Mesh raw = readMesh(path, &read);
+  Mesh raw = readMesh(path, &read, limits);
   try {
     PreparedMesh p = prepareMesh(raw, options);
     p.read = read;
@@ -49,9 +50,9 @@ PreparedMesh loadMesh(const std::string& path, const PrepareOptions& options) {
 }
 
 PreparedMesh loadMeshFromBytes(const std::string& bytes, const std::string& format,
-                               const PrepareOptions& options) {
+                               const PrepareOptions& options, const ReadLimits& limits) {
   ReadReport read;
-  Mesh raw = readMeshFromBytes(bytes, format, &read);
+  Mesh raw = readMeshFromBytes(bytes, format, &read, limits);
   PreparedMesh p = prepareMesh(raw, options);
   p.read = read;
   return p;

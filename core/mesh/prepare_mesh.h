@@ -16,23 +16,25 @@ struct PrepareOptions {
 };
 
 struct PreparedMesh {
-  Mesh mesh;                   // repaired, decimated and normalised
-  ReadReport read;             // what the reader did (format, triangulation)
-  MeshRepairs repairs;         // what repairMesh did
-  double original_area = 0;    // total area before normalisation
+  Mesh mesh;                 // repaired, decimated and normalised
+  ReadReport read;           // what the reader did (format, triangulation)
+  MeshRepairs repairs;       // what repairMesh did
+  double original_area = 0;  // total area before normalisation
   int faces_before_decimation = 0;
-  std::vector<int> vertex_map; // input vertex -> vertex of `mesh`, -1 if removed (no decimation)
+  std::vector<int> vertex_map;  // input vertex -> vertex of `mesh`, -1 if removed (no decimation)
 };
 
 // Validates, repairs, decimates and normalises an in-memory mesh. Throws Error(kInvalidMesh).
 PreparedMesh prepareMesh(const Mesh& raw, const PrepareOptions& options = {});
 
-// readMesh + prepareMesh.
-PreparedMesh loadMesh(const std::string& path, const PrepareOptions& options = {});
+// readMesh + prepareMesh. `limits` bound what is read (Error(kResourceExhausted) above them,
+// before the body is parsed when a header announces the counts).
+PreparedMesh loadMesh(const std::string& path, const PrepareOptions& options = {},
+                      const ReadLimits& limits = {});
 
-// readMeshFromBytes + prepareMesh.
+// readMeshFromBytes + prepareMesh, with the same limits.
 PreparedMesh loadMeshFromBytes(const std::string& bytes, const std::string& format,
-                               const PrepareOptions& options = {});
+                               const PrepareOptions& options = {}, const ReadLimits& limits = {});
 
 // Translates the area-weighted centroid to the origin and scales to total area 1.
 // Returns the area before scaling.
