@@ -25,6 +25,20 @@ if(SHAPE_ARCH)
   endif()
 endif()
 
+# Sanitizer builds (scripts/sanitize.sh): -DSHAPE_SANITIZE=address,undefined or thread.
+# A sanitizer needs the whole program instrumented and its runtime linked into every
+# executable, so this is the one flag set that goes on every target (compile and link).
+# UBSan findings abort instead of printing and carrying on, so that they fail a test.
+set(SHAPE_SANITIZE "" CACHE STRING "Sanitizers for -fsanitize= (address,undefined; thread; empty = none)")
+if(SHAPE_SANITIZE)
+  set(shape_sanitize_flags -fsanitize=${SHAPE_SANITIZE} -fno-omit-frame-pointer)
+  if(SHAPE_SANITIZE MATCHES "undefined")
+    list(APPEND shape_sanitize_flags -fno-sanitize-recover=undefined)
+  endif()
+  add_compile_options(${shape_sanitize_flags})
+  add_link_options(${shape_sanitize_flags})
+endif()
+
 # Eigen never threads on its own: with FMA its kernels round differently depending on how
 # a product is split between threads, and a shape must get the same numbers whether it is
 # computed alone (a server request) or next to others (a data-set evaluation). The
@@ -67,4 +81,7 @@ endif()
 if(SHAPE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(SHAPE_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
 endif()

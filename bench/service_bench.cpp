@@ -1,7 +1,9 @@
 // shape-bench-service: the service's speed through gRPC on loopback (server in-process).
 //   1. bulk ingest of a data set folder (shapes per second, --jobs parallel streams);
 //   2. query latency p50/p99 by id and by mesh with that collection;
-//   3. the same with --synthetic pyramids added (default 100,000 in all), derived from the
+//   3. query-by-id latency while heavy calls (queries by the data set's largest mesh) keep
+//      every heavy slot and queue place taken, and how many of them were refused as busy;
+//   4. the same as 2 with --synthetic pyramids added (default 100,000 in all), derived from the
 //      real ones by mixing two and adding noise, inserted straight into SQLite; plus the
 //      served top-10's recall against exact ranking.
 // Usage: shape-bench-service DATASET [--jobs 2] [--total 100000] [--queries 1000]
@@ -103,7 +105,7 @@ void queryLatencies(Served& s, const std::vector<int64_t>& ids,
   for (int q = 0; q < mesh_queries; ++q) {
     shape::v1::QueryRequest req;
     req.set_mesh(meshes[(q * 31) % meshes.size()]);
-    req.set_format("obj");
+    req.set_format("");
     timed(req, &by_mesh);
   }
   const Latency a = summarize(by_id), b = summarize(by_mesh);
@@ -111,6 +113,52 @@ void queryLatencies(Served& s, const std::vector<int64_t>& ids,
               label.c_str(), a.p50, a.p99, a.mean, queries, candidates);
   std::printf("%-28s by mesh p50 %7.2f ms  p99 %7.2f ms  mean %7.2f ms  (%d queries)\n",
               label.c_str(), b.p50, b.p99, b.mean, mesh_queries);
+}
+
+// Query-by-id latencies while `heavy` client threads keep sending queries by mesh (more
+// than the server's slots and queue, so some are refused as busy).
+void underLoad(Served& s, const std::vector<int64_t>& ids, const std::string& big_mesh,
+               int queries, int heavy) {
+  std::atomic<bool> stop{false};
+  std::atomic<int> served{0}, refused{0};
+  std::vector<std::thread> load;
+  for (int t = 0; t < heavy; ++t)
+    load.emplace_back([&] {
+      while (!stop) {
+        shape::v1::QueryRequest req;
+        req.set_mesh(big_mesh);
+        req.set_top_k(10);
+        shape::v1::QueryReply r;
+        auto c = context();
+        const grpc::Status st = s.stub->Query(c.get(), req, &r);
+        if (st.ok()) {
+          ++served;
+        } else if (st.error_code() == grpc::RESOURCE_EXHAUSTED) {
+          ++refused;
+          std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        }
+      }
+    });
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  std::vector<double> ms;
+  for (int q = 0; q < queries; ++q) {
+    shape::v1::QueryRequest req;
+    req.set_id(ids[(q * 7919) % ids.size()]);
+    req.set_top_k(10);
+    shape::v1::QueryReply r;
+    auto c = context();
+    shape::Stopwatch w;
+    const grpc::Status st = s.stub->Query(c.get(), req, &r);
+    ms.push_back(w.lap() * 1000);
+    if (!st.ok()) std::cerr << "query by id failed under load: " << st.error_message() << "\n";
+  }
+  stop = true;
+  for (auto& t : load) t.join();
+  const Latency l = summarize(ms);
+  std::printf("under load (%d heavy clients, %d slots + %d queued): by id p50 %7.2f ms  p99 %7.2f ms"
+              "  (%d queries; %d heavy served, %d refused busy)\n",
+              heavy, s.service->admission().slots(), s.service->admission().queue(), l.p50, l.p99,
+              queries, served.load(), refused.load());
 }
 
 }  // namespace
@@ -183,6 +231,11 @@ int main(int argc, char** argv) {
       std::printf("train: %.2f s (vocabulary %lld)\n", w.lap(), static_cast<long long>(tr.vocabulary().id()));
       queryLatencies(s, ids, meshes, queries, mesh_queries,
                      std::to_string(ds.items.size()) + " shapes, " + s.collection->stats().index);
+      const std::string& big = *std::max_element(
+          meshes.begin(), meshes.end(),
+          [](const std::string& a, const std::string& b) { return a.size() < b.size(); });
+      const auto& adm = s.service->admission();
+      underLoad(s, ids, big, queries, adm.slots() + adm.queue() + 2);
     }
     if (total > static_cast<int>(ds.items.size())) {
       // 3. Synthetic pyramids: mixtures of two real ones with multiplicative noise.

@@ -22,7 +22,8 @@ int main(int argc, char** argv) {
   if (const char* env = std::getenv("SHAPE_TOKEN")) conn.token = env;
   app.add_option("--server", conn.server, "shape-server address host:port (env SHAPE_SERVER)")
       ->default_val(conn.server);
-  app.add_option("--token", conn.token, "Token for ingest, delete and train (env SHAPE_TOKEN)");
+  app.add_option("--token", conn.token,
+                 "The server's token, sent with every call (env SHAPE_TOKEN)");
   app.add_option("--token-file", token_file, "File holding the token");
   app.add_option("--tls-ca", conn.tls_ca, "PEM root certificates: connect with TLS");
   app.add_option("--timeout", conn.timeout, "Deadline of each call in seconds (train: 20x)")
@@ -229,6 +230,8 @@ int main(int argc, char** argv) {
       return 2;
     }
     std::getline(f, conn.token);
+    while (!conn.token.empty() && (conn.token.back() == '\r' || conn.token.back() == ' '))
+      conn.token.pop_back();
   }
   try {
     if (describe->parsed()) {

@@ -80,12 +80,13 @@ class Client {
     ch.SetMaxSendMessageSize(256 << 20);
     stub_ = ShapeRetrieval::NewStub(grpc::CreateCustomChannel(c.server, creds, ch));
   }
-  // A context with the deadline (timeout x factor) and, for writes, the token.
-  std::unique_ptr<grpc::ClientContext> context(double factor = 1, bool write = false) const {
+  // A context with the deadline (timeout x factor) and the token, when there is one (a server
+  // with --auth all wants it on every call).
+  std::unique_ptr<grpc::ClientContext> context(double factor = 1) const {
     auto ctx = std::make_unique<grpc::ClientContext>();
     ctx->set_deadline(std::chrono::system_clock::now() +
                       std::chrono::milliseconds(static_cast<int64_t>(args_.timeout * factor * 1000)));
-    if (write && !args_.token.empty()) ctx->AddMetadata("authorization", "Bearer " + args_.token);
+    if (!args_.token.empty()) ctx->AddMetadata("authorization", "Bearer " + args_.token);
     return ctx;
   }
   ShapeRetrieval::Stub& stub() { return *stub_; }
@@ -176,6 +177,12 @@ void writeShape(Writer* w, const std::string& name,
 
 }  // namespace
 
+// The server refused a heavy call because every slot and queue place was taken.
+static bool isBusy(const grpc::Status& s) {
+  return s.error_code() == grpc::RESOURCE_EXHAUSTED &&
+         s.error_message().rfind("the server is busy", 0) == 0;
+}
+
 int runIngest(const ConnectionArgs& c, const IngestArgs& a, std::ostream& out, std::ostream& err) {
   return guardCommand(err, [&]() -> int {
     const std::vector<std::string> files = meshFiles(a.paths);
@@ -217,14 +224,21 @@ int runIngest(const ConnectionArgs& c, const IngestArgs& a, std::ostream& out, s
         } catch (const Error& e) {
           o.status = grpc::Status(grpc::NOT_FOUND, e.what());
         }
-        if (o.status.ok()) {
-          auto ctx = client.context(1, true);
+        // A busy server (every heavy slot and queue place taken) is retried with backoff.
+        for (int attempt = 0; o.status.ok() || isBusy(o.status); ++attempt) {
+          if (attempt > 0) {
+            if (attempt > 40) break;
+            std::this_thread::sleep_for(std::chrono::milliseconds(std::min(2000, 25 << std::min(attempt, 7))));
+          }
+          o.reply.Clear();
+          auto ctx = client.context(1);
           auto writer = client.stub().Ingest(ctx.get(), &o.reply);
           bool ok = true;
           writeShape(writer.get(), fs::path(files[i]).filename().string(),
                      labelOf(labels, files[i]), bytes, &ok);
           writer->WritesDone();
           o.status = writer->Finish();
+          if (!isBusy(o.status)) break;
         }
         std::lock_guard<std::mutex> lock(mutex);
         bar.step(++done);
@@ -396,7 +410,7 @@ int runDelete(const ConnectionArgs& c, const std::vector<int64_t>& ids, std::ost
       v1::DeleteRequest req;
       req.set_id(id);
       v1::DeleteReply reply;
-      auto ctx = client.context(1, true);
+      auto ctx = client.context(1);
       const grpc::Status s = client.stub().Delete(ctx.get(), req, &reply);
       if (!s.ok()) {
         fail(err, s, "delete " + std::to_string(id));
@@ -421,7 +435,7 @@ grpc::Status train(Client& client, const TrainArgs& a, v1::TrainReply* reply) {
   req.set_restarts(a.restarts);
   req.set_max_samples(a.max_samples);
   req.set_activate_id(a.activate_id);
-  auto ctx = client.context(20, true);  // training takes longer than other calls
+  auto ctx = client.context(20);  // training takes longer than other calls
   return client.stub().TrainVocabulary(ctx.get(), req, reply);
 }
 }  // namespace
@@ -515,7 +529,7 @@ int runEvaluateServer(const ConnectionArgs& c, const EvaluateArgs& a, std::ostre
       }
     }
     {
-      auto ctx = client.context(std::max(10.0, N / 10.0), true);
+      auto ctx = client.context(std::max(10.0, N / 10.0));
       auto stream = client.stub().IngestBatch(ctx.get());
       ProgressBar bar(a.progress && !a.json, "ingest", N);
       std::thread reader([&] {

@@ -15,4 +15,7 @@ EXPOSE 50051
 # SIGTERM (docker stop) lets in-flight calls finish for --grace seconds, then saves the index.
 STOPSIGNAL SIGTERM
 ENTRYPOINT ["shape-server"]
-CMD ["--db", "/data/shapes.db", "--listen", "0.0.0.0:50051"]
+# Listening beyond loopback, the server takes its token from a secret (compose.yaml mounts
+# one at /run/secrets/shape_token); without it the server refuses to start. TLS: add
+# --tls-cert/--tls-key, or terminate TLS in front of it.
+CMD ["--db", "/data/shapes.db", "--listen", "0.0.0.0:50051", "--token-file", "/run/secrets/shape_token"]

@@ -1,9 +1,10 @@
 #include "service.h"
 
-#include <iostream>
 #include <algorithm>
+#include <iostream>
 #include <limits>
 #include <new>
+#include <optional>
 
 #include "util/timer.h"
 
@@ -12,30 +13,6 @@ namespace {
 
 using grpc::Status;
 using grpc::StatusCode;
-
-// Runs a handler body; every exception becomes a Status (none crosses the boundary).
-template <class F>
-Status guarded(grpc::ServerContext* context, F&& body) {
-  try {
-    return body();
-  } catch (const Error& e) {
-    if (e.code() == ErrorCode::kCancelled && context &&
-        context->deadline() < std::chrono::system_clock::now())
-      return Status(StatusCode::DEADLINE_EXCEEDED, e.what());
-    return toStatus(e);
-  } catch (const std::bad_alloc&) {
-    return Status(StatusCode::RESOURCE_EXHAUSTED, "the server ran out of memory for this request");
-  } catch (const std::exception& e) {
-    std::cerr << "internal error: " << e.what() << "\n";
-    return Status(StatusCode::INTERNAL, std::string("internal error: ") + e.what());
-  }
-}
-
-CancelFn cancelOf(grpc::ServerContext* context) {
-  return [context] {
-    return context->IsCancelled() || context->deadline() < std::chrono::system_clock::now();
-  };
-}
 
 void fillRepairs(const StoredRepairs& r, v1::Repairs* out) {
   out->set_duplicate_vertices(r.duplicate_vertices);
@@ -112,36 +89,33 @@ IngestInput inputOf(const v1::ShapeHeader& h) {
   return in;
 }
 
-Status tooLarge(const std::string& name, int64_t limit) {
-  return Status(StatusCode::RESOURCE_EXHAUSTED,
-                "'" + name + "' is larger than the limit of " + std::to_string(limit) +
-                    " bytes (server flag --max-mesh-mb)");
-}
-
-FsgOptions fsgOptionsOf(const v1::FsgParams& p, int* eigenpairs) {
-  FsgOptions o;
-  if (p.scales_size() > 0) o.scales.assign(p.scales().begin(), p.scales().end());
-  if (p.samples() != 0) o.samples = p.samples();
-  *eigenpairs = p.eigenpairs() == 0 ? 100 : p.eigenpairs();
-  return o;
-}
+// What a heavy call's Cancellation fired for, to pick the status code.
+enum class Stop { kNone, kClient, kDeadline, kServerLimit, kShutdown };
 
 }  // namespace
 
 StatusCode statusCodeOf(ErrorCode code) {
   switch (code) {
     case ErrorCode::kInvalidArgument:
-    case ErrorCode::kInvalidMesh: return StatusCode::INVALID_ARGUMENT;
-    case ErrorCode::kNotFound: return StatusCode::NOT_FOUND;
-    case ErrorCode::kNotTrained:
-    case ErrorCode::kFailedPrecondition: return StatusCode::FAILED_PRECONDITION;
-    case ErrorCode::kResourceExhausted: return StatusCode::RESOURCE_EXHAUSTED;
-    case ErrorCode::kAlreadyExists: return StatusCode::ALREADY_EXISTS;
-    case ErrorCode::kCancelled: return StatusCode::CANCELLED;
-    case ErrorCode::kUnavailable: return StatusCode::UNAVAILABLE;
+    case ErrorCode::kInvalidMesh:
     case ErrorCode::kNumericalFailure:
+      return StatusCode::INVALID_ARGUMENT;
+    case ErrorCode::kNotFound:
+      return StatusCode::NOT_FOUND;
+    case ErrorCode::kNotTrained:
+    case ErrorCode::kFailedPrecondition:
+      return StatusCode::FAILED_PRECONDITION;
+    case ErrorCode::kResourceExhausted:
+      return StatusCode::RESOURCE_EXHAUSTED;
+    case ErrorCode::kAlreadyExists:
+      return StatusCode::ALREADY_EXISTS;
+    case ErrorCode::kCancelled:
+      return StatusCode::CANCELLED;
+    case ErrorCode::kUnavailable:
     case ErrorCode::kIo:
-    case ErrorCode::kInternal: return StatusCode::INTERNAL;
+      return StatusCode::UNAVAILABLE;
+    case ErrorCode::kInternal:
+      return StatusCode::INTERNAL;
   }
   return StatusCode::INTERNAL;
 }
@@ -149,17 +123,155 @@ StatusCode statusCodeOf(ErrorCode code) {
 Status toStatus(const Error& error) {
   std::string message = error.what();
   if (error.code() == ErrorCode::kNumericalFailure) message = "numerical failure: " + message;
+  if (error.code() == ErrorCode::kIo) message = "storage error: " + message;
   return Status(statusCodeOf(error.code()), message);
 }
 
-Status ShapeService::authorize(grpc::ServerContext* context) const {
+AuthMode parseAuthMode(const std::string& name) {
+  if (name == "writes") return AuthMode::kWrites;
+  if (name == "all") return AuthMode::kAll;
+  throw Error(ErrorCode::kInvalidArgument, "unknown --auth '" + name + "' (use writes or all)");
+}
+
+// One heavy call: its Cancellation (client cancel or deadline, the server's --max-call-seconds,
+// shutdown) and its entry in the watchdog's table.
+class ShapeService::HeavyCall {
+ public:
+  HeavyCall(ShapeService& service, grpc::ServerContext* context)
+      : service_(service), context_(context) {
+    const auto now_sys = std::chrono::system_clock::now();
+    const auto now = std::chrono::steady_clock::now();
+    limit_ = now + service.options_.max_call;
+    deadline_ = limit_;
+    const auto client = context->deadline();
+    if (client < now_sys + service.options_.max_call) {
+      deadline_ =
+          now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(client - now_sys);
+      client_deadline_ = true;
+    }
+    Cancellation shutdown = service.shutdown_;
+    cancel_ = Cancellation::until(
+        deadline_, [context, shutdown] { return context->IsCancelled() || shutdown.requested(); });
+    std::lock_guard<std::mutex> lock(service.calls_mutex_);
+    service.calls_[context] = deadline_;
+    service.calls_changed_.notify_all();
+  }
+  ~HeavyCall() {
+    std::lock_guard<std::mutex> lock(service_.calls_mutex_);
+    service_.calls_.erase(context_);
+  }
+  const Cancellation& cancel() const { return cancel_; }
+  // Exactly now (not rate-limited like cancel()): whether the client has gone. A stream's
+  // Read() also returns false when the call is cancelled; its bytes are then incomplete.
+  bool gone() const {
+    return context_->IsCancelled() || std::chrono::steady_clock::now() >= deadline_ ||
+           service_.shutdown_.requested();
+  }
+
+  Stop why() const {
+    if (service_.shutdown_.requested()) return Stop::kShutdown;
+    if (std::chrono::steady_clock::now() >= deadline_)
+      return client_deadline_ ? Stop::kDeadline : Stop::kServerLimit;
+    return Stop::kClient;
+  }
+  Status cancelled(const std::string& detail) const {
+    switch (why()) {
+      case Stop::kShutdown:
+        return Status(StatusCode::UNAVAILABLE,
+                      "the server is shutting down; the call was stopped (" + detail + ")");
+      case Stop::kDeadline:
+        return Status(StatusCode::DEADLINE_EXCEEDED, detail);
+      case Stop::kServerLimit:
+        return Status(StatusCode::DEADLINE_EXCEEDED,
+                      "the call ran longer than the server's limit of " +
+                          std::to_string(service_.options_.max_call.count()) +
+                          " s (--max-call-seconds): " + detail);
+      default:
+        return Status(StatusCode::CANCELLED, detail);
+    }
+  }
+
+ private:
+  ShapeService& service_;
+  grpc::ServerContext* context_;
+  std::chrono::steady_clock::time_point limit_, deadline_;
+  bool client_deadline_ = false;
+  Cancellation cancel_;
+};
+
+namespace {
+
+// Runs a handler body; every exception becomes a Status (none crosses the boundary).
+template <class F>
+Status guarded(F&& body, const std::function<Status(const std::string&)>& on_cancel) {
+  try {
+    return body();
+  } catch (const Error& e) {
+    if (e.code() == ErrorCode::kCancelled && on_cancel) return on_cancel(e.what());
+    return toStatus(e);
+  } catch (const std::bad_alloc&) {
+    return Status(StatusCode::RESOURCE_EXHAUSTED, "the server ran out of memory for this request");
+  } catch (const std::length_error&) {
+    return Status(StatusCode::RESOURCE_EXHAUSTED, "the request needs more memory than allowed");
+  } catch (const std::exception& e) {
+    std::cerr << "internal error: " << e.what() << "\n";
+    return Status(StatusCode::INTERNAL, std::string("internal error: ") + e.what());
+  } catch (...) {
+    std::cerr << "internal error: unknown exception\n";
+    return Status(StatusCode::INTERNAL, "internal error");
+  }
+}
+
+}  // namespace
+
+ShapeService::ShapeService(Collection& collection, ServiceOptions options)
+    : collection_(collection),
+      options_(std::move(options)),
+      admission_(options_.heavy_slots, options_.heavy_queue),
+      shutdown_([] { return false; }) {
+  watchdog_ = std::thread([this] { watchdog(); });
+}
+
+ShapeService::~ShapeService() {
+  {
+    std::lock_guard<std::mutex> lock(calls_mutex_);
+    stop_watchdog_ = true;
+  }
+  calls_changed_.notify_all();
+  watchdog_.join();
+}
+
+void ShapeService::beginShutdown() { admission_.shutdown(); }
+
+void ShapeService::cancelAll() {
+  shutdown_.cancel();
+  std::lock_guard<std::mutex> lock(calls_mutex_);
+  for (auto& [context, deadline] : calls_) context->TryCancel();
+}
+
+void ShapeService::watchdog() {
+  std::unique_lock<std::mutex> lock(calls_mutex_);
+  while (!stop_watchdog_) {
+    const auto now = std::chrono::steady_clock::now();
+    for (auto& [context, deadline] : calls_)
+      if (deadline <= now) context->TryCancel();  // also wakes a handler blocked in Read()
+    calls_changed_.wait_for(lock, std::chrono::milliseconds(200));
+  }
+}
+
+Status ShapeService::authorize(grpc::ServerContext* context, Access access) const {
   if (options_.token.empty()) return Status::OK;
+  if (access == Access::kRead && options_.auth != AuthMode::kAll) return Status::OK;
   const auto& md = context->client_metadata();
   auto it = md.find("authorization");
   if (it == md.end())
     return Status(StatusCode::UNAUTHENTICATED,
-                  "this call changes the collection and needs the server's token "
-                  "(metadata 'authorization: Bearer <token>'; shape-client --token)");
+                  access == Access::kRead
+                      ? "this server needs its token for every call (metadata "
+                        "'authorization: Bearer <token>'; shape-client --token)"
+                      : "this call changes the collection or sends work to the server and "
+                        "needs the server's token (metadata 'authorization: Bearer <token>'; "
+                        "shape-client --token)");
   const std::string given(it->second.data(), it->second.size());
   const std::string want = "Bearer " + options_.token;
   unsigned diff = given.size() != want.size();
@@ -168,93 +280,138 @@ Status ShapeService::authorize(grpc::ServerContext* context) const {
   return Status::OK;
 }
 
+template <class F>
+Status ShapeService::cheap(grpc::ServerContext* context, Access access, F&& body) {
+  if (Status s = authorize(context, access); !s.ok()) return s;
+  return guarded([&] { return body(); }, {});
+}
+
+template <class V, class F>
+Status ShapeService::heavy(grpc::ServerContext* context, V&& validate, F&& body) {
+  if (Status s = authorize(context, Access::kWrite); !s.ok()) return s;
+  if (Status s = guarded(
+          [&] {
+            validate();
+            return Status::OK;
+          },
+          {});
+      !s.ok())
+    return s;
+  HeavyCall call(*this, context);
+  Admission::Outcome outcome;
+  Admission::Ticket ticket = admission_.enter(call.cancel(), &outcome);
+  switch (outcome) {
+    case Admission::Outcome::kAdmitted:
+      break;
+    case Admission::Outcome::kQueueFull:
+      return Status(StatusCode::RESOURCE_EXHAUSTED,
+                    "the server is busy: " + std::to_string(admission_.slots()) +
+                        " heavy calls are running and " + std::to_string(admission_.queue()) +
+                        " are waiting (--heavy-calls, --heavy-queue); retry later");
+    case Admission::Outcome::kShuttingDown:
+      return Status(StatusCode::UNAVAILABLE, "the server is shutting down and takes no new work");
+    case Admission::Outcome::kCancelled:
+      return call.cancelled("the call ended while it waited for a slot");
+  }
+  return guarded([&] { return body(call); },
+                 [&](const std::string& what) { return call.cancelled(what); });
+}
+
 Status ShapeService::Ingest(grpc::ServerContext* context,
                             grpc::ServerReader<v1::IngestChunk>* reader, v1::IngestReply* reply) {
-  if (Status s = authorize(context); !s.ok()) return s;
-  return guarded(context, [&]() -> Status {
-    v1::IngestChunk chunk;
-    if (!reader->Read(&chunk))
-      return Status(StatusCode::INVALID_ARGUMENT, "the ingest stream was empty");
-    if (!chunk.has_header() || chunk.header().name().empty())
-      return Status(StatusCode::INVALID_ARGUMENT,
-                    "the first message of an ingest must carry a header with a name");
-    IngestInput in = inputOf(chunk.header());
-    const int64_t limit = collection_.options().max_mesh_bytes;
-    do {
-      if (chunk.has_header() && chunk.header().name() != in.name)
-        return Status(StatusCode::INVALID_ARGUMENT,
-                      "Ingest takes one shape; use IngestBatch for several");
-      if (static_cast<int64_t>(in.bytes.size() + chunk.data().size()) > limit)
-        return tooLarge(in.name, limit);
-      in.bytes += chunk.data();
-    } while (reader->Read(&chunk));
-    const IngestResult r = collection_.ingest(in, cancelOf(context));
-    fillIngest(r, in.name, reply);
-    return Status::OK;
-  });
+  return heavy(
+      context, [] {},
+      [&](const HeavyCall& call) -> Status {
+        v1::IngestChunk chunk;
+        if (!reader->Read(&chunk)) {
+          if (call.gone()) return call.cancelled("the ingest ended before its mesh arrived");
+          return Status(StatusCode::INVALID_ARGUMENT, "the ingest stream was empty");
+        }
+        if (!chunk.has_header())
+          return Status(StatusCode::INVALID_ARGUMENT,
+                        "the first message of an ingest must carry a header with a name");
+        checkHeader(chunk.header());
+        IngestInput in = inputOf(chunk.header());
+        do {
+          if (chunk.has_header() && chunk.header().name() != in.name)
+            return Status(StatusCode::INVALID_ARGUMENT,
+                          "Ingest takes one shape; use IngestBatch for several");
+          checkMeshSize(in.bytes.size() + chunk.data().size(), in.name, options_.limits);
+          in.bytes += chunk.data();
+        } while (reader->Read(&chunk));
+        // Read() also ends when the call is cancelled: then the bytes are incomplete.
+        if (call.gone()) return call.cancelled("the ingest ended before its mesh arrived");
+        const IngestResult r = collection_.ingest(in, call.cancel());
+        fillIngest(r, in.name, reply);
+        return Status::OK;
+      });
 }
 
 Status ShapeService::IngestBatch(
     grpc::ServerContext* context,
     grpc::ServerReaderWriter<v1::IngestReply, v1::IngestChunk>* stream) {
-  if (Status s = authorize(context); !s.ok()) return s;
-  return guarded(context, [&]() -> Status {
-    const int64_t limit = collection_.options().max_mesh_bytes;
-    std::optional<IngestInput> current;
-    bool too_large = false;
-    auto finish = [&]() -> bool {
-      if (!current) return true;
-      v1::IngestReply reply;
-      reply.set_name(current->name);
-      Status s = too_large ? tooLarge(current->name, limit)
-                           : guarded(context, [&]() -> Status {
-                               fillIngest(collection_.ingest(*current, cancelOf(context)),
-                                          current->name, &reply);
-                               return Status::OK;
-                             });
-      reply.set_code(s.error_code());
-      reply.set_error(s.error_message());
-      current.reset();
-      too_large = false;
-      return stream->Write(reply);
-    };
-    v1::IngestChunk chunk;
-    while (stream->Read(&chunk)) {
-      if (chunk.has_header()) {
+  return heavy(
+      context, [] {},
+      [&](const HeavyCall& call) -> Status {
+        const Cancellation& cancel = call.cancel();
+        std::optional<IngestInput> current;
+        Status refused;  // a shape refused before its bytes are all in (header, size)
+        auto finish = [&]() -> bool {
+          if (!current) return true;
+          v1::IngestReply reply;
+          reply.set_name(current->name);
+          Status s = refused;
+          if (s.ok()) {
+            s = guarded(
+                [&]() -> Status {
+                  fillIngest(collection_.ingest(*current, cancel), current->name, &reply);
+                  return Status::OK;
+                },
+                {});
+            if (s.error_code() == StatusCode::CANCELLED) cancel.check("the batch");
+          }
+          reply.set_code(s.error_code());
+          reply.set_error(s.error_message());
+          current.reset();
+          refused = Status::OK;
+          return stream->Write(reply);
+        };
+        v1::IngestChunk chunk;
+        while (stream->Read(&chunk)) {
+          if (chunk.has_header()) {
+            if (!finish()) return Status(StatusCode::CANCELLED, "the client went away");
+            current = inputOf(chunk.header());
+            try {
+              checkHeader(chunk.header());
+            } catch (const Error& e) {
+              refused = toStatus(e);
+              current->name = current->name.substr(0, kMaxNameBytes);
+            }
+          } else if (!current) {
+            return Status(StatusCode::INVALID_ARGUMENT,
+                          "each shape must start with a message carrying its header");
+          }
+          if (!refused.ok()) continue;
+          try {
+            checkMeshSize(current->bytes.size() + chunk.data().size(), current->name,
+                          options_.limits);
+            current->bytes += chunk.data();
+          } catch (const Error& e) {
+            refused = toStatus(e);
+            current->bytes.clear();
+            current->bytes.shrink_to_fit();
+          }
+        }
+        // Read() also ends when the call is cancelled: then the last shape is incomplete.
+        if (call.gone()) return call.cancelled("the batch ended before its last mesh arrived");
         if (!finish()) return Status(StatusCode::CANCELLED, "the client went away");
-        if (chunk.header().name().empty())
-          return Status(StatusCode::INVALID_ARGUMENT, "every shape's header needs a name");
-        current = inputOf(chunk.header());
-      } else if (!current) {
-        return Status(StatusCode::INVALID_ARGUMENT,
-                      "each shape must start with a message carrying its header");
-      }
-      if (too_large) continue;
-      if (static_cast<int64_t>(current->bytes.size() + chunk.data().size()) > limit) {
-        too_large = true;
-        current->bytes.clear();
-        continue;
-      }
-      current->bytes += chunk.data();
-    }
-    if (!finish()) return Status(StatusCode::CANCELLED, "the client went away");
-    return Status::OK;
-  });
+        return Status::OK;
+      });
 }
 
 Status ShapeService::Query(grpc::ServerContext* context, const v1::QueryRequest* request,
                            v1::QueryReply* reply) {
-  return guarded(context, [&]() -> Status {
-    const int top_k = request->top_k() == 0 ? 10 : request->top_k();
-    QueryResult r;
-    switch (request->target_case()) {
-      case v1::QueryRequest::kId: r = collection_.queryById(request->id(), top_k, request->exact()); break;
-      case v1::QueryRequest::kMesh:
-        r = collection_.queryByMesh(request->mesh(), request->format(), top_k, request->exact());
-        break;
-      default:
-        return Status(StatusCode::INVALID_ARGUMENT, "a query needs either an id or a mesh");
-    }
+  auto fill = [reply](const QueryResult& r) {
     for (const QueryMatch& m : r.matches) {
       v1::Match* out = reply->add_matches();
       out->set_id(m.id);
@@ -267,12 +424,25 @@ Status ShapeService::Query(grpc::ServerContext* context, const v1::QueryRequest*
     reply->set_candidates(r.candidates);
     reply->set_seconds(r.seconds);
     return Status::OK;
+  };
+  if (request->target_case() == v1::QueryRequest::kMesh)
+    return heavy(
+        context, [&] { checkQuery(*request, options_.limits); },
+        [&](const HeavyCall& call) -> Status {
+          return fill(collection_.queryByMesh(request->mesh(), request->format(),
+                                              checkQuery(*request, options_.limits),
+                                              request->exact(), call.cancel()));
+        });
+  return cheap(context, Access::kRead, [&]() -> Status {
+    const int top_k = checkQuery(*request, options_.limits);
+    return fill(collection_.queryById(request->id(), top_k, request->exact()));
   });
 }
 
 Status ShapeService::Get(grpc::ServerContext* context, const v1::GetRequest* request,
                          v1::ShapeInfo* reply) {
-  return guarded(context, [&]() -> Status {
+  return cheap(context, Access::kRead, [&]() -> Status {
+    checkId(request->id(), "id");
     const ShapeRecord r = collection_.get(request->id(), request->include_mesh());
     fillInfo(r, collection_.hasHistogram(r.id), reply);
     return Status::OK;
@@ -281,8 +451,8 @@ Status ShapeService::Get(grpc::ServerContext* context, const v1::GetRequest* req
 
 Status ShapeService::List(grpc::ServerContext* context, const v1::ListRequest* request,
                           v1::ListReply* reply) {
-  return guarded(context, [&]() -> Status {
-    const int page = request->page_size() == 0 ? 100 : request->page_size();
+  return cheap(context, Access::kRead, [&]() -> Status {
+    const int page = checkList(*request);
     int64_t total = 0;
     const auto shapes = collection_.list(request->after_id(), page, request->label(), &total);
     for (const ShapeRecord& r : shapes) fillInfo(r, false, reply->add_shapes());
@@ -294,39 +464,42 @@ Status ShapeService::List(grpc::ServerContext* context, const v1::ListRequest* r
 
 Status ShapeService::Delete(grpc::ServerContext* context, const v1::DeleteRequest* request,
                             v1::DeleteReply* reply) {
-  if (Status s = authorize(context); !s.ok()) return s;
-  return guarded(context, [&]() -> Status {
-    collection_.remove(request->id());
-    reply->set_id(request->id());
-    return Status::OK;
-  });
+  // Heavy: a delete waits for the collection's write lock, which training holds for long.
+  return heavy(
+      context, [&] { checkId(request->id(), "id"); },
+      [&](const HeavyCall&) -> Status {
+        collection_.remove(request->id());
+        reply->set_id(request->id());
+        return Status::OK;
+      });
 }
 
 Status ShapeService::TrainVocabulary(grpc::ServerContext* context, const v1::TrainRequest* request,
                                      v1::TrainReply* reply) {
-  if (Status s = authorize(context); !s.ok()) return s;
-  return guarded(context, [&]() -> Status {
-    TrainParams p;
-    p.vocabulary_size = request->vocabulary_size();
-    p.coding = request->coding();
-    p.levels = request->levels();
-    p.combine = request->combine();
-    p.distance = request->distance();
-    p.seed = request->seed();
-    p.restarts = request->restarts();
-    p.max_samples = request->max_samples();
-    p.activate_id = request->activate_id();
-    std::map<std::string, double> seconds;
-    const VocabularyRecord v = collection_.train(p, cancelOf(context), &seconds);
-    fillVocabulary(v, reply->mutable_vocabulary());
-    for (const auto& [k, s] : seconds) (*reply->mutable_seconds())[k] = s;
-    return Status::OK;
-  });
+  return heavy(
+      context, [&] { checkTrain(*request); },
+      [&](const HeavyCall& call) -> Status {
+        TrainParams p;
+        p.vocabulary_size = request->vocabulary_size();
+        p.coding = request->coding();
+        p.levels = request->levels();
+        p.combine = request->combine();
+        p.distance = request->distance();
+        p.seed = request->seed();
+        p.restarts = request->restarts();
+        p.max_samples = request->max_samples();
+        p.activate_id = request->activate_id();
+        std::map<std::string, double> seconds;
+        const VocabularyRecord v = collection_.train(p, call.cancel(), &seconds);
+        fillVocabulary(v, reply->mutable_vocabulary());
+        for (const auto& [k, s] : seconds) (*reply->mutable_seconds())[k] = s;
+        return Status::OK;
+      });
 }
 
 Status ShapeService::Stats(grpc::ServerContext* context, const v1::StatsRequest*,
                            v1::StatsReply* reply) {
-  return guarded(context, [&]() -> Status {
+  return cheap(context, Access::kRead, [&]() -> Status {
     const CollectionStats s = collection_.stats();
     reply->set_shapes(s.shapes);
     reply->set_labelled(s.labelled);
@@ -339,35 +512,44 @@ Status ShapeService::Stats(grpc::ServerContext* context, const v1::StatsRequest*
     reply->set_features(s.features);
     reply->set_version(SHAPE_VERSION);
     reply->set_schema_version(s.schema_version);
+    reply->set_heavy_running(admission_.running());
+    reply->set_heavy_waiting(admission_.waiting());
+    reply->set_heavy_refused(admission_.refused());
     return Status::OK;
   });
 }
 
 Status ShapeService::Evaluate(grpc::ServerContext* context, const v1::EvaluateRequest*,
                               v1::EvaluateReply* reply) {
-  return guarded(context, [&]() -> Status {
-    const CollectionEvaluation e = collection_.evaluate(cancelOf(context));
-    fillScores("overall", e.report.overall, reply->mutable_overall());
-    for (const auto& [name, s] : e.report.per_class) fillScores(name, s, reply->add_per_class());
-    for (double r : e.report.recall) reply->add_recall(r);
-    for (double p : e.report.precision) reply->add_precision(p);
-    reply->set_shapes(e.shapes);
-    reply->set_vocabulary_id(e.vocabulary_id);
-    reply->set_seconds(e.seconds);
-    return Status::OK;
-  });
+  return heavy(
+      context, [] {},
+      [&](const HeavyCall& call) -> Status {
+        const CollectionEvaluation e = collection_.evaluate(call.cancel());
+        fillScores("overall", e.report.overall, reply->mutable_overall());
+        for (const auto& [name, s] : e.report.per_class)
+          fillScores(name, s, reply->add_per_class());
+        for (double r : e.report.recall) reply->add_recall(r);
+        for (double p : e.report.precision) reply->add_precision(p);
+        reply->set_shapes(e.shapes);
+        reply->set_vocabulary_id(e.vocabulary_id);
+        reply->set_seconds(e.seconds);
+        return Status::OK;
+      });
 }
 
 Status ShapeService::Register(grpc::ServerContext* context, const v1::RegisterRequest* request,
                               v1::RegisterReply* reply) {
-  return guarded(context, [&]() -> Status {
+  int k = 0, top = 0;
+  FsgOptions o;
+  auto validate = [&] {
+    top = checkRegister(*request);
+    o = fsgOptionsOf(request->fsg(), &k);
+  };
+  return heavy(context, validate, [&](const HeavyCall& call) -> Status {
     Stopwatch w;
-    int k = 0;
-    const FsgOptions o = fsgOptionsOf(request->fsg(), &k);
-    const FsgShape s = collection_.fsgOf(request->id(), o, k);
+    const FsgShape s = collection_.fsgOf(request->id(), o, k, call.cancel());
     const int v = s.preparedVertex(request->vertex());
     const Eigen::MatrixXd D = registrationDistances(s.descriptor, s.basis, o, v);
-    const int top = request->top() == 0 ? 10 : std::clamp(request->top(), 1, 10000);
     for (int c = 0; c < D.cols(); ++c) {
       v1::ScaleDistances* out = reply->add_scales();
       out->set_scale(o.scales[c]);
@@ -388,17 +570,18 @@ Status ShapeService::Register(grpc::ServerContext* context, const v1::RegisterRe
 
 Status ShapeService::Correspond(grpc::ServerContext* context, const v1::CorrespondRequest* request,
                                 v1::CorrespondReply* reply) {
-  return guarded(context, [&]() -> Status {
+  int k = 0, points = 0;
+  FsgOptions o;
+  auto validate = [&] {
+    points = checkCorrespond(*request);
+    o = fsgOptionsOf(request->fsg(), &k);
+  };
+  return heavy(context, validate, [&](const HeavyCall& call) -> Status {
     Stopwatch w;
-    int k = 0;
-    const FsgOptions o = fsgOptionsOf(request->fsg(), &k);
-    const FsgShape a = collection_.fsgOf(request->id_a(), o, k);
-    const FsgShape b = collection_.fsgOf(request->id_b(), o, k);
-    const int points = request->points() == 0 ? 50 : request->points();
-    if (points < 1 || points > 100000)
-      return Status(StatusCode::INVALID_ARGUMENT, "points must be 1..100000");
-    for (const PointMatch& m :
-         correspond(a.descriptor, b.descriptor, farthestPoints(a.mesh.mesh.V, points))) {
+    const FsgShape a = collection_.fsgOf(request->id_a(), o, k, call.cancel());
+    const FsgShape b = collection_.fsgOf(request->id_b(), o, k, call.cancel());
+    for (const PointMatch& m : correspond(a.descriptor, b.descriptor,
+                                          farthestPoints(a.mesh.mesh.V, points), call.cancel())) {
       v1::PointMatch* out = reply->add_matches();
       out->set_a(a.input_of[m.a]);
       out->set_b(b.input_of[m.b]);
@@ -411,18 +594,29 @@ Status ShapeService::Correspond(grpc::ServerContext* context, const v1::Correspo
 
 Status ShapeService::Segment(grpc::ServerContext* context, const v1::SegmentRequest* request,
                              v1::SegmentReply* reply) {
-  return guarded(context, [&]() -> Status {
+  int k = 0;
+  FsgOptions o;
+  SegmentOptions so;
+  auto validate = [&] {
+    so = segmentOptionsOf(*request);
+    o = fsgOptionsOf(request->fsg(), &k);
+  };
+  return heavy(context, validate, [&](const HeavyCall& call) -> Status {
     Stopwatch w;
-    int k = 0;
-    const FsgOptions o = fsgOptionsOf(request->fsg(), &k);
-    const FsgShape s = collection_.fsgOf(request->id(), o, k);
-    SegmentOptions so;
-    if (request->k() != 0) so.k = request->k();
-    if (request->seed() != 0) so.seed = request->seed();
-    if (request->coordinate_weight() != 0) so.coordinate_weight = request->coordinate_weight();
-    const Eigen::VectorXi labels = segment(s.descriptor, s.mesh.mesh.V, so);
+    const FsgShape s = collection_.fsgOf(request->id(), o, k, call.cancel());
+    const Eigen::VectorXi labels = segment(s.descriptor, s.mesh.mesh.V, so, call.cancel());
+    if (labels.size() != s.mesh.mesh.numVertices())
+      throw Error(ErrorCode::kNumericalFailure,
+                  "segmentation gave " + std::to_string(labels.size()) + " labels for " +
+                      std::to_string(s.mesh.mesh.numVertices()) + " vertices");
     std::vector<int> sizes(so.k, 0);
-    for (Eigen::Index v = 0; v < labels.size(); ++v) ++sizes[labels[v]];
+    for (Eigen::Index v = 0; v < labels.size(); ++v) {
+      if (labels[v] < 0 || labels[v] >= so.k)
+        throw Error(ErrorCode::kNumericalFailure, "segmentation gave label " +
+                                                      std::to_string(labels[v]) + " outside 0.." +
+                                                      std::to_string(so.k - 1));
+      ++sizes[labels[v]];
+    }
     for (int p : s.mesh.vertex_map) reply->add_labels(p >= 0 ? labels[p] : -1);
     for (int n : sizes) reply->add_sizes(n);
     reply->set_seconds(w.lap());

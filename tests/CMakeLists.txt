@@ -13,6 +13,19 @@ endfunction()
 
 shape_test(mesh_test mesh_test.cpp)
 target_link_libraries(mesh_test PRIVATE shape_mesh)
+shape_test(read_mesh_test read_mesh_test.cpp)
+target_link_libraries(read_mesh_test PRIVATE shape_mesh)
+# Every committed fuzz finding and hostile input, through the fuzz target's own entry point.
+add_executable(replay_mesh_reader fuzz_replay.cpp ${PROJECT_SOURCE_DIR}/fuzz/mesh_reader_fuzz.cpp)
+target_link_libraries(replay_mesh_reader PRIVATE shape_mesh)
+shape_warnings(replay_mesh_reader)
+add_test(NAME FuzzReplay.mesh_reader
+         COMMAND replay_mesh_reader ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_regressions/mesh_reader)
+add_executable(replay_request_checks fuzz_replay.cpp ${PROJECT_SOURCE_DIR}/fuzz/request_checks_fuzz.cpp)
+target_link_libraries(replay_request_checks PRIVATE shape_service)
+shape_warnings(replay_request_checks)
+add_test(NAME FuzzReplay.request_checks
+         COMMAND replay_request_checks ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_regressions/request_checks)
 shape_test(spectral_test spectral_test.cpp)
 target_link_libraries(spectral_test PRIVATE shape_descriptors)
 shape_test(descriptors_test descriptors_test.cpp)
@@ -30,5 +43,15 @@ target_link_libraries(service_test PRIVATE shape_proto shape_store shape_mesh)
 target_compile_definitions(service_test PRIVATE
   SHAPE_SERVER_BINARY="$<TARGET_FILE:shape-server>" SHAPE_CLIENT_BINARY="$<TARGET_FILE:shape-client>")
 add_dependencies(service_test shape-server shape-client)
+# Hostile input, admission control, cancellation and auth through the running server.
+shape_test(hostile_test hostile_test.cpp)
+target_link_libraries(hostile_test PRIVATE shape_proto shape_store shape_mesh)
+target_compile_definitions(hostile_test PRIVATE
+  SHAPE_SERVER_BINARY="$<TARGET_FILE:shape-server>" SHAPE_CLIENT_BINARY="$<TARGET_FILE:shape-client>")
+add_dependencies(hostile_test shape-server shape-client)
 shape_test(fsg_test fsg_test.cpp)
 target_link_libraries(fsg_test PRIVATE shape_fsg)
+# Ingest, query, delete and train at once on one Collection, in process (scripts/sanitize.sh
+# runs it under ThreadSanitizer).
+shape_test(concurrency_test concurrency_test.cpp)
+target_link_libraries(concurrency_test PRIVATE shape_collection)

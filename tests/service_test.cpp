@@ -25,6 +25,7 @@
 #include "mesh/write_mesh.h"
 #include "shape_retrieval.grpc.pb.h"
 #include "store/store.h"
+#include "server_util.h"
 #include "test_util.h"
 
 extern char** environ;
@@ -32,167 +33,9 @@ extern char** environ;
 namespace shape {
 namespace {
 
+using namespace shape::test;
+
 using v1::ShapeRetrieval;
-
-std::string readAll(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-// A mesh file's bytes: a torus whose resolution makes each one distinct.
-std::string torusOff(int nu, int nv, double r = 0.35) {
-  test::TempDir dir("torus");
-  writeMesh(dir.file("t.off"), torus(1.0, r, nu, nv));
-  return readAll(dir.file("t.off"));
-}
-
-class ServerProcess {
- public:
-  ServerProcess(const std::string& db, std::vector<std::string> extra = {}) : db_(db) {
-    start(std::move(extra));
-  }
-  ~ServerProcess() {
-    if (pid_ > 0) {
-      ::kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-  }
-  void start(std::vector<std::string> extra) {
-    port_file_ = db_ + ".port";
-    std::remove(port_file_.c_str());
-    std::vector<std::string> args = {SHAPE_SERVER_BINARY, "--db", db_, "--listen", "127.0.0.1:0",
-                                     "--port-file", port_file_, "--grace", "10"};
-    args.insert(args.end(), extra.begin(), extra.end());
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    const std::string log = db_ + ".log";
-    posix_spawn_file_actions_addopen(&actions, 2, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-    ASSERT_EQ(posix_spawn(&pid_, args[0].c_str(), &actions, nullptr, argv.data(), environ), 0);
-    posix_spawn_file_actions_destroy(&actions);
-    for (int i = 0; i < 600; ++i) {
-      std::ifstream f(port_file_);
-      if (f >> port_ && port_ > 0) break;
-      int status = 0;
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        FAIL() << "shape-server exited at start: " << readAll(log);
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
-    ASSERT_GT(port_, 0) << "shape-server did not start: " << readAll(log);
-    channel_ = grpc::CreateChannel(address(), grpc::InsecureChannelCredentials());
-    stub_ = ShapeRetrieval::NewStub(channel_);
-  }
-  // SIGTERM and wait; returns the exit status.
-  int stop() {
-    ::kill(pid_, SIGTERM);
-    int status = 0;
-    waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-  void kill9() {
-    ::kill(pid_, SIGKILL);
-    waitpid(pid_, nullptr, 0);
-    pid_ = -1;
-  }
-  std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
-  ShapeRetrieval::Stub& stub() { return *stub_; }
-  std::shared_ptr<grpc::Channel> channel() { return channel_; }
-
- private:
-  std::string db_, port_file_;
-  pid_t pid_ = -1;
-  int port_ = 0;
-  std::shared_ptr<grpc::Channel> channel_;
-  std::unique_ptr<ShapeRetrieval::Stub> stub_;
-};
-
-std::unique_ptr<grpc::ClientContext> ctx(const std::string& token = "", double seconds = 60) {
-  auto c = std::make_unique<grpc::ClientContext>();
-  c->set_deadline(std::chrono::system_clock::now() +
-                  std::chrono::milliseconds(static_cast<int>(seconds * 1000)));
-  if (!token.empty()) c->AddMetadata("authorization", "Bearer " + token);
-  return c;
-}
-
-grpc::Status ingest(ShapeRetrieval::Stub& stub, const std::string& name, const std::string& bytes,
-                    const std::string& label, v1::IngestReply* reply,
-                    const std::string& token = "") {
-  auto c = ctx(token);
-  auto w = stub.Ingest(c.get(), reply);
-  v1::IngestChunk first;
-  first.mutable_header()->set_name(name);
-  first.mutable_header()->set_label(label);
-  (*first.mutable_header()->mutable_metadata())["origin"] = "test";
-  // Two chunks, to exercise reassembly.
-  first.set_data(bytes.substr(0, bytes.size() / 2));
-  w->Write(first);
-  v1::IngestChunk second;
-  second.set_data(bytes.substr(bytes.size() / 2));
-  w->Write(second);
-  w->WritesDone();
-  return w->Finish();
-}
-
-v1::StatsReply stats(ShapeRetrieval::Stub& stub) {
-  v1::StatsReply r;
-  auto c = ctx();
-  EXPECT_TRUE(stub.Stats(c.get(), v1::StatsRequest(), &r).ok());
-  return r;
-}
-
-grpc::Status train(ShapeRetrieval::Stub& stub, int words, v1::TrainReply* reply,
-                   const std::string& token = "") {
-  v1::TrainRequest req;
-  req.set_vocabulary_size(words);
-  auto c = ctx(token, 300);
-  return stub.TrainVocabulary(c.get(), req, reply);
-}
-
-grpc::Status queryId(ShapeRetrieval::Stub& stub, int64_t id, int k, v1::QueryReply* reply) {
-  v1::QueryRequest req;
-  req.set_id(id);
-  req.set_top_k(k);
-  auto c = ctx();
-  return stub.Query(c.get(), req, reply);
-}
-
-// grpc.health.v1.Health/Check with an empty request, through the generic stub (no generated
-// health code is needed): the raw response bytes.
-std::string healthStatus(std::shared_ptr<grpc::Channel> channel) {
-  grpc::GenericStub generic(channel);
-  grpc::ClientContext c;
-  c.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
-  grpc::ByteBuffer request, response;
-  grpc::Slice empty("");
-  request = grpc::ByteBuffer(&empty, 1);
-  std::promise<grpc::Status> done;
-  generic.UnaryCall(&c, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request, &response,
-                    [&](grpc::Status s) { done.set_value(s); });
-  if (!done.get_future().get().ok()) return "failed";
-  std::vector<grpc::Slice> slices;
-  response.Dump(&slices);
-  std::string out;
-  for (const auto& sl : slices) out.append(reinterpret_cast<const char*>(sl.begin()), sl.size());
-  return out;
-}
-
-// Runs shape-client with arguments; returns its exit code, stdout in *out.
-int runClient(const std::string& args, std::string* out) {
-  test::TempDir dir("client-out");
-  const std::string cmd = std::string(SHAPE_CLIENT_BINARY) + " " + args + " > " +
-                          dir.file("out") + " 2> " + dir.file("err");
-  const int rc = std::system(cmd.c_str());
-  *out = readAll(dir.file("out"));
-  if (WEXITSTATUS(rc) != 0) *out += readAll(dir.file("err"));
-  return WEXITSTATUS(rc);
-}
 
 TEST(Service, IngestTrainQueryDeleteAndRestart) {
   test::TempDir dir("service");
@@ -314,8 +157,11 @@ TEST(Service, BadInputGetsTheRightCodeAndChangesNothing) {
   v1::QueryRequest mq;
   mq.set_mesh(torusOff(16, 8));
   mq.set_top_k(3);
-  auto c0 = ctx();
+  auto c0 = ctx(token);
   EXPECT_EQ(stub.Query(c0.get(), mq, &qr).error_code(), grpc::FAILED_PRECONDITION);
+  // A query by mesh makes the server compute on the client's input: it needs the token.
+  auto c0b = ctx();
+  EXPECT_EQ(stub.Query(c0b.get(), mq, &qr).error_code(), grpc::UNAUTHENTICATED);
   v1::TrainReply tr;
   EXPECT_EQ(train(stub, 8, &tr, token).error_code(), grpc::FAILED_PRECONDITION);
 
@@ -354,7 +200,7 @@ TEST(Service, BadInputGetsTheRightCodeAndChangesNothing) {
     EXPECT_FALSE(s.error_message().empty());
   }
   mq.set_mesh("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 9\n");
-  auto c2 = ctx();
+  auto c2 = ctx(token);
   EXPECT_EQ(stub.Query(c2.get(), mq, &qr).error_code(), grpc::INVALID_ARGUMENT);
   // Unknown ids.
   EXPECT_EQ(queryId(stub, 424242, 5, &qr).error_code(), grpc::NOT_FOUND);

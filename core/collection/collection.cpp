@@ -5,6 +5,7 @@
 
 #include "descriptors/descriptor.h"
 #include "util/error.h"
+#include "util/parallel.h"
 #include "util/timer.h"
 
 namespace shape {
@@ -70,47 +71,74 @@ void Collection::reloadState(bool try_index_file) {
   std::optional<VocabularyRecord> active = store_->activeVocabulary();
   std::vector<std::pair<int64_t, Eigen::VectorXd>> pyramids;
   if (active) pyramids = store_->histograms(active->id);
-  installState(std::move(active), pyramids, store_->catalog(), try_index_file);
+  State state = makeState(std::move(active), pyramids, store_->catalog(), try_index_file);
+  const bool loaded = state.loaded_from_file;
+  installState(std::move(state));
+  if (!loaded) saveIndexQuietly();
 }
 
-void Collection::installState(std::optional<VocabularyRecord> active,
-                              const std::vector<std::pair<int64_t, Eigen::VectorXd>>& pyramids,
-                              const std::vector<ShapeRecord>& catalog, bool try_index_file) {
-  std::map<int64_t, Entry> entries;
+Collection::State Collection::makeState(
+    std::optional<VocabularyRecord> active,
+    const std::vector<std::pair<int64_t, Eigen::VectorXd>>& pyramids,
+    const std::vector<ShapeRecord>& catalog, bool try_index_file) {
+  State state;
   if (active) {
     std::map<int64_t, const Eigen::VectorXd*> by_id;
     for (const auto& [id, v] : pyramids) by_id[id] = &v;
     for (const ShapeRecord& r : catalog) {
       auto it = by_id.find(r.id);
-      if (it != by_id.end()) entries[r.id] = {r.name, r.label, *it->second};
+      if (it != by_id.end()) state.entries[r.id] = {r.name, r.label, *it->second};
     }
   }
-  // The index is loaded or built before the state lock is taken, so queries keep being
-  // served under the old state meanwhile (the caller holds write_, so nothing else changes
-  // the store).
+  // The index is loaded or built without the state lock, so queries keep being served under
+  // the old state meanwhile (the caller holds write_, so nothing else changes the store).
   const int words = active ? active->vocabulary.size() : 0;
   const PyramidOptions pyr = active ? active->pyramid : PyramidOptions{};
-  const std::string tag = indexTag(active ? active->id : 0, entries.size());
-  std::unique_ptr<PyramidIndex> index;
   if (try_index_file) {
     std::string reason;
-    index = loadIndex(index_path_, tag, pyramids, words, pyr, options_.index, &reason);
-    if (!index)
+    try {
+      state.index = loadIndex(index_path_, indexTag(active ? active->id : 0, state.entries.size()),
+                              pyramids, words, pyr, options_.index, &reason);
+    } catch (const std::exception& e) {  // a malformed file is rebuilt, never fatal
+      state.index.reset();
+      reason = std::string("unreadable (") + e.what() + ")";
+    }
+    if (!state.index)
       std::cerr << "index file '" << index_path_ << "': " << reason << "; rebuilding\n";
+    state.loaded_from_file = state.index != nullptr;
   }
-  if (!index) {
-    index = buildIndex(pyramids, words, pyr, options_.index);
-    index->save(index_path_, tag);
-  }
+  if (!state.index) state.index = buildIndex(pyramids, words, pyr, options_.index);
+  state.active = std::move(active);
+  return state;
+}
+
+void Collection::installState(State&& state) noexcept {
   std::unique_lock<std::shared_mutex> lock(state_);
-  active_ = std::move(active);
-  entries_ = std::move(entries);
-  index_ = std::move(index);
+  active_ = std::move(state.active);
+  entries_.swap(state.entries);
+  index_.swap(state.index);
+}
+
+void Collection::saveIndexQuietly() {
+  try {
+    saveIndex();
+  } catch (const std::exception& e) {
+    std::cerr << "warning: could not save the index file (the next start rebuilds it): "
+              << e.what() << "\n";
+  }
 }
 
 void Collection::saveIndex() {
   std::unique_lock<std::shared_mutex> lock(state_);
   if (index_) index_->save(index_path_, indexTag(active_ ? active_->id : 0, entries_.size()));
+}
+
+ReadLimits Collection::readLimits() const {
+  ReadLimits limits;
+  limits.max_vertices = options_.max_vertices;
+  // A closed mesh has about twice as many faces as vertices; polygons split into more.
+  limits.max_faces = 8ll * options_.max_vertices;
+  return limits;
 }
 
 void Collection::checkWritable() const {
@@ -120,7 +148,8 @@ void Collection::checkWritable() const {
 
 ShapeFeatures Collection::computeFeatures(const std::string& bytes, const std::string& format_in,
                                           const std::string& name, PreparedMesh* prepared,
-                                          std::map<std::string, double>* seconds) const {
+                                          std::map<std::string, double>* seconds,
+                                          const Cancellation& cancel) const {
   if (bytes.empty()) throw Error(ErrorCode::kInvalidMesh, "the mesh is empty (no bytes sent)");
   if (static_cast<int64_t>(bytes.size()) > options_.max_mesh_bytes)
     throw Error(ErrorCode::kResourceExhausted,
@@ -128,18 +157,28 @@ ShapeFeatures Collection::computeFeatures(const std::string& bytes, const std::s
                     std::to_string(options_.max_mesh_bytes) + " (server flag --max-mesh-mb)");
   std::string format = format_in.empty() ? formatFromPath(name) : format_in;
   Stopwatch watch;
-  PreparedMesh pm = loadMeshFromBytes(bytes, format, options_.pipeline.prepare);
+  ReadLimits limits = readLimits();
+  PreparedMesh pm = loadMeshFromBytes(bytes, format, options_.pipeline.prepare, limits);
   if (pm.mesh.numVertices() > options_.max_vertices)
     throw Error(ErrorCode::kResourceExhausted,
                 "the mesh has " + std::to_string(pm.mesh.numVertices()) +
                     " vertices, above the limit of " + std::to_string(options_.max_vertices) +
                     " (server flag --max-vertices; or simplify it first)");
+  // A spectrum, φ₂ partitions and point signatures need more than a single flat piece.
+  if (pm.mesh.numVertices() < kMinVertices)
+    throw Error(ErrorCode::kInvalidMesh,
+                "the mesh has " + std::to_string(pm.mesh.numVertices()) +
+                    " vertices after repair; a shape needs at least " +
+                    std::to_string(kMinVertices) + " (e.g. a tetrahedron)");
   if (seconds) (*seconds)["read"] = watch.lap();
-  const Eigenbasis basis =
-      computeEigenbasis(pm.mesh, eigenOptionsFor(options_.pipeline, pm.mesh.numVertices()));
+  cancel.check("reading the mesh");
+  const Eigenbasis basis = computeEigenbasis(
+      pm.mesh, eigenOptionsFor(options_.pipeline, pm.mesh.numVertices()), cancel);
   if (seconds) (*seconds)["spectrum"] = watch.lap();
+  cancel.check("the spectrum");
   ShapeFeatures f;
-  f.descriptor = pointDescriptor(basis, options_.pipeline);
+  f.descriptor = pointDescriptor(basis, options_.pipeline, cancel);
+  cancel.check("the descriptor");
   if (seconds) (*seconds)["descriptor"] = watch.lap();
   f.eigenvalues = basis.values;
   f.phi2 = secondEigenvector(basis);
@@ -150,7 +189,7 @@ ShapeFeatures Collection::computeFeatures(const std::string& bytes, const std::s
   return f;
 }
 
-IngestResult Collection::ingest(const IngestInput& in, const CancelFn& cancelled) {
+IngestResult Collection::ingest(const IngestInput& in, const Cancellation& cancel) {
   checkWritable();
   if (in.name.empty()) throw Error(ErrorCode::kInvalidArgument, "a shape needs a name");
   if (in.name.size() > 1024)
@@ -170,7 +209,7 @@ IngestResult Collection::ingest(const IngestInput& in, const CancelFn& cancelled
   PreparedMesh pm;
   ShapeFeatures features;
   try {
-    features = computeFeatures(in.bytes, in.format, in.name, &pm, &out.seconds);
+    features = computeFeatures(in.bytes, in.format, in.name, &pm, &out.seconds, cancel);
   } catch (const Error& e) {
     throw Error(e.code(), "'" + in.name + "': " + e.what());
   }
@@ -190,7 +229,7 @@ IngestResult Collection::ingest(const IngestInput& in, const CancelFn& cancelled
 
   std::lock_guard<std::mutex> lock(write_);
   checkWritable();
-  if (cancelled && cancelled())
+  if (cancel.requested())
     throw Error(ErrorCode::kCancelled, "the client went away before '" + in.name + "' was stored");
   Stopwatch watch;
   std::optional<VocabularyRecord> active;
@@ -207,15 +246,28 @@ IngestResult Collection::ingest(const IngestInput& in, const CancelFn& cancelled
   out.duplicate = duplicate;
   out.seconds["store"] = watch.lap();
   if (!duplicate && active) {
-    std::unique_lock<std::shared_mutex> state(state_);
-    entries_[out.id] = {rec.name, rec.label, histogram};
-    if (chooseIndexKind(static_cast<int64_t>(entries_.size()), options_.index) !=
-        parseIndexKind(index_->name())) {
-      std::vector<std::pair<int64_t, Eigen::VectorXd>> pyramids;
-      for (const auto& [id, e] : entries_) pyramids.emplace_back(id, e.pyramid);
-      index_ = buildIndex(pyramids, active->vocabulary.size(), active->pyramid, options_.index);
-    } else {
-      index_->add(out.id, histogram);
+    // The shape is committed: should the in-memory update fail (out of memory), the served
+    // state is reloaded from the database so that the two agree.
+    try {
+      std::unique_lock<std::shared_mutex> state(state_);
+      entries_[out.id] = {rec.name, rec.label, histogram};
+      if (chooseIndexKind(static_cast<int64_t>(entries_.size()), options_.index) !=
+          parseIndexKind(index_->name())) {
+        std::vector<std::pair<int64_t, Eigen::VectorXd>> pyramids;
+        for (const auto& [id, e] : entries_) pyramids.emplace_back(id, e.pyramid);
+        index_ = buildIndex(pyramids, active->vocabulary.size(), active->pyramid, options_.index);
+      } else {
+        index_->add(out.id, histogram);
+      }
+    } catch (const std::exception& e) {
+      std::cerr << "warning: shape " << out.id << " is stored but the index update failed ("
+                << e.what() << "); reloading the index from the database\n";
+      try {
+        reloadState(false);
+      } catch (const std::exception& again) {
+        std::cerr << "error: reloading failed too (" << again.what()
+                  << "); restart the server to serve shape " << out.id << "\n";
+      }
     }
     out.seconds["index"] = watch.lap();
   }
@@ -305,7 +357,7 @@ QueryResult Collection::queryById(int64_t id, int top_k, bool exact) {
 }
 
 QueryResult Collection::queryByMesh(const std::string& bytes, const std::string& format,
-                                    int top_k, bool exact) {
+                                    int top_k, bool exact, const Cancellation& cancel) {
   checkTopK(top_k);
   Stopwatch watch;
   {
@@ -314,7 +366,7 @@ QueryResult Collection::queryByMesh(const std::string& bytes, const std::string&
       throw Error(ErrorCode::kNotTrained,
                   "no vocabulary is trained yet: call TrainVocabulary (shape-client train) first");
   }
-  const ShapeFeatures f = computeFeatures(bytes, format, "", nullptr, nullptr);
+  const ShapeFeatures f = computeFeatures(bytes, format, "", nullptr, nullptr, cancel);
   std::shared_lock<std::shared_mutex> lock(state_);
   if (!active_) throw Error(ErrorCode::kNotTrained, "no vocabulary is trained yet");
   QueryResult r = rank(pyramidOf(f, *active_), 0, top_k, exact);
@@ -346,7 +398,7 @@ void Collection::remove(int64_t id) {
   if (index_) index_->remove(id);
 }
 
-VocabularyRecord Collection::train(const TrainParams& params, const CancelFn& cancelled,
+VocabularyRecord Collection::train(const TrainParams& params, const Cancellation& cancel,
                                    std::map<std::string, double>* seconds) {
   checkWritable();
   std::lock_guard<std::mutex> lock(write_);
@@ -355,22 +407,39 @@ VocabularyRecord Collection::train(const TrainParams& params, const CancelFn& ca
     const double s = watch.lap();
     if (seconds) (*seconds)[stage] = s;
   };
-  auto check_cancel = [&] {
-    if (cancelled && cancelled())
-      throw Error(ErrorCode::kCancelled, "training was cancelled; nothing was stored");
+  const char* what = "training";
+
+  // Histograms of `features` under `rec`, in parallel, cancellable.
+  auto histogramsOf = [&](const std::vector<std::pair<int64_t, ShapeFeatures>>& features,
+                          const VocabularyRecord& rec) {
+    std::vector<std::pair<int64_t, Eigen::VectorXd>> out(features.size());
+    ParallelErrors errors;
+#pragma omp parallel for schedule(dynamic, 8)
+    for (size_t i = 0; i < features.size(); ++i)
+      errors.run([&] {
+        cancel.check(what);
+        out[i] = {features[i].first, pyramidOf(features[i].second, rec)};
+      });
+    errors.rethrow();
+    return out;
   };
 
   VocabularyRecord rec;
-  std::vector<std::pair<int64_t, Eigen::VectorXd>> histograms;
-  std::vector<ShapeRecord> catalog;
+  std::vector<std::pair<int64_t, Eigen::VectorXd>> histograms;  // the ones to store
+  State state;
   if (params.activate_id > 0) {
     rec = store_->getVocabulary(params.activate_id);
-    const auto missing = store_->shapesWithoutHistogram(rec.id);
-    const auto features = store_->loadFeatures(missing);
+    const auto features = store_->loadFeatures(store_->shapesWithoutHistogram(rec.id));
     lap("load");
-    for (const auto& [id, f] : features) histograms.emplace_back(id, pyramidOf(f, rec));
+    histograms = histogramsOf(features, rec);
     lap("histograms");
-    check_cancel();
+    auto all = store_->histograms(rec.id);
+    all.insert(all.end(), histograms.begin(), histograms.end());
+    std::sort(all.begin(), all.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
+    cancel.check(what);
+    state = makeState(rec, all, store_->catalog(), false);
+    cancel.check(what);
     store_->activateVocabulary(rec.id, histograms);
   } else {
     RetrievalOptions o = options_.pipeline;
@@ -397,47 +466,55 @@ VocabularyRecord Collection::train(const TrainParams& params, const CancelFn& ca
     if (features.empty())
       throw Error(ErrorCode::kFailedPrecondition,
                   "the collection is empty: ingest shapes before training a vocabulary");
-    catalog = store_->catalog();
+    const std::vector<ShapeRecord> catalog = store_->catalog();
     std::map<int64_t, std::string> hash_of;
     for (const ShapeRecord& r : catalog) hash_of[r.id] = r.content_hash;
     std::vector<TrainingShape> training;
     training.reserve(features.size());
     for (const auto& [id, f] : features)
       training.push_back({&f.descriptor, &f.phi2, &f.mass, hash_of[id]});
-    check_cancel();
-    rec.vocabulary = trainInHashOrder(training, o);
+    cancel.check(what);
+    rec.vocabulary = trainInHashOrder(training, o, cancel);
     rec.vocabulary.descriptor = describeOptions(o);
     rec.coding = o.coding;
     rec.pyramid = o.pyramid;
     rec.area_weighted = o.area_weighted;
     rec.options = describeOptions(o);
     lap("vocabulary");
-    check_cancel();
-    histograms.resize(features.size());
-#pragma omp parallel for schedule(dynamic, 8)
-    for (size_t i = 0; i < features.size(); ++i)
-      histograms[i] = {features[i].first, pyramidOf(features[i].second, rec)};
+    histograms = histogramsOf(features, rec);
     lap("histograms");
-    check_cancel();
+    cancel.check(what);
+    state = makeState(rec, histograms, catalog, false);
+    cancel.check(what);
     rec.id = store_->insertVocabulary(rec, histograms, true);
   }
   lap("store");
-  VocabularyRecord stored = store_->getVocabulary(rec.id);
-  if (params.activate_id > 0) {
-    reloadState(false);  // the histograms computed here were only the missing ones
-  } else {
-    installState(stored, histograms, catalog, false);
+  // Committed: from here on nothing may leave the served state behind the database.
+  VocabularyRecord stored = rec;
+  stored.active = true;
+  try {
+    stored = store_->getVocabulary(rec.id);
+  } catch (const std::exception& e) {
+    std::cerr << "warning: vocabulary " << rec.id << " is stored but could not be read back ("
+              << e.what() << ")\n";
   }
+  state.active = stored;
+  installState(std::move(state));
+  saveIndexQuietly();
   lap("index");
   return stored;
 }
 
-FsgShape Collection::fsgOf(int64_t id, const FsgOptions& options, int eigenpairs) {
-  const ShapeRecord r = store_->getShape(id, true);
+FsgShape Collection::fsgOf(int64_t id, const FsgOptions& options, int eigenpairs,
+                           const Cancellation& cancel) {
   if (eigenpairs < 3 || eigenpairs > 1000)
     throw Error(ErrorCode::kInvalidArgument, "eigenpairs must be 3..1000");
+  const ShapeRecord r = store_->getShape(id, true);
   PrepareOptions prepare;  // no decimation: vertex numbers stay those of the file
-  return fsgShape(loadMeshFromBytes(r.mesh, r.format, prepare), options, eigenpairs);
+  ReadLimits limits = readLimits();
+  PreparedMesh mesh = loadMeshFromBytes(r.mesh, r.format, prepare, limits);
+  cancel.check("reading the mesh");
+  return fsgShape(std::move(mesh), options, eigenpairs, cancel);
 }
 
 CollectionStats Collection::stats() {
@@ -457,7 +534,7 @@ CollectionStats Collection::stats() {
   return s;
 }
 
-CollectionEvaluation Collection::evaluate(const CancelFn& cancelled) {
+CollectionEvaluation Collection::evaluate(const Cancellation& cancel) {
   Stopwatch watch;
   std::shared_lock<std::shared_mutex> lock(state_);
   if (!active_)
@@ -480,11 +557,18 @@ CollectionEvaluation Collection::evaluate(const CancelFn& cancelled) {
   if (pyramids.size() < 2)
     throw Error(ErrorCode::kFailedPrecondition,
                 "evaluation needs at least two labelled shapes; ingest them with labels");
-  if (cancelled && cancelled()) throw Error(ErrorCode::kCancelled, "evaluation was cancelled");
+  if (pyramids.size() > static_cast<size_t>(kMaxEvaluatedShapes))
+    throw Error(ErrorCode::kResourceExhausted,
+                "evaluation ranks every labelled shape against every other (an N x N distance "
+                "matrix): " + std::to_string(pyramids.size()) + " labelled shapes is above the "
+                "limit of " + std::to_string(kMaxEvaluatedShapes) +
+                "; evaluate a labelled subset in a collection of its own");
+  cancel.check("the evaluation");
   CollectionEvaluation out;
-  const Eigen::MatrixXd D =
-      expandQueries(distanceMatrix(pyramids, active_->vocabulary.size(), active_->pyramid),
-                    options_.pipeline.query_expansion);
+  const Eigen::MatrixXd D = expandQueries(
+      distanceMatrix(pyramids, active_->vocabulary.size(), active_->pyramid, cancel),
+      options_.pipeline.query_expansion, cancel);
+  cancel.check("the evaluation");
   out.report = evaluateRetrieval(D, labels, classes);
   out.shapes = static_cast<int>(pyramids.size());
   out.vocabulary_id = active_->id;

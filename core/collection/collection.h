@@ -25,6 +25,7 @@
 #include "retrieval/measures.h"
 #include "retrieval/pipeline.h"
 #include "store/store.h"
+#include "util/cancel.h"
 
 namespace shape {
 
@@ -94,12 +95,11 @@ struct CollectionEvaluation {
   double seconds = 0;
 };
 
-// Returns true when the caller has gone (cancelled, deadline passed): stop, change nothing.
-using CancelFn = std::function<bool()>;
-
 class Collection {
  public:
   static constexpr int kMaxTopK = 10000;
+  static constexpr int kMinVertices = 4;  // fewer after repair: Error(kInvalidMesh)
+  static constexpr int kMaxEvaluatedShapes = 20000;  // evaluate(): N x N doubles (3.2 GB)
 
   // Opens (or creates) the database, loads the active vocabulary's pyramids and loads the
   // index file or rebuilds it. Throws Error(kIo) for an unusable database and
@@ -107,23 +107,28 @@ class Collection {
   Collection(const std::string& db_path, CollectionOptions options = {});
   ~Collection();
 
-  IngestResult ingest(const IngestInput& input, const CancelFn& cancelled = {});
+  // Long calls take a Cancellation: once it fires they stop (within about a second) with
+  // Error(kCancelled), and nothing is stored.
+  IngestResult ingest(const IngestInput& input, const Cancellation& cancel = {});
   QueryResult queryById(int64_t id, int top_k, bool exact = false);
   QueryResult queryByMesh(const std::string& bytes, const std::string& format, int top_k,
-                          bool exact = false);
+                          bool exact = false, const Cancellation& cancel = {});
   ShapeRecord get(int64_t id, bool with_mesh);
   std::vector<ShapeRecord> list(int64_t after_id, int page_size, const std::string& label,
                                 int64_t* total);
   void remove(int64_t id);
   // Whether the shape has a histogram under the active vocabulary.
   bool hasHistogram(int64_t id) const;
-  VocabularyRecord train(const TrainParams& params, const CancelFn& cancelled = {},
+  // Trains (or re-activates) a vocabulary. The new index is built before the vocabulary is
+  // committed, so a failure at any step leaves the database and the served state as they were.
+  VocabularyRecord train(const TrainParams& params, const Cancellation& cancel = {},
                          std::map<std::string, double>* seconds = nullptr);
   CollectionStats stats();
-  CollectionEvaluation evaluate(const CancelFn& cancelled = {});
+  CollectionEvaluation evaluate(const Cancellation& cancel = {});
 
   // A stored shape's mesh read back (as ingested) with its FSG descriptor.
-  FsgShape fsgOf(int64_t id, const FsgOptions& options, int eigenpairs);
+  FsgShape fsgOf(int64_t id, const FsgOptions& options, int eigenpairs,
+                 const Cancellation& cancel = {});
 
   // Writes the index file for the current state (also done after training and on close).
   void saveIndex();
@@ -142,20 +147,36 @@ class Collection {
     std::string name, label;
     Eigen::VectorXd pyramid;
   };
+  // What queries are served from: the active vocabulary, every shape's pyramid under it and
+  // the index over them.
+  struct State {
+    std::optional<VocabularyRecord> active;
+    std::map<int64_t, Entry> entries;
+    std::unique_ptr<PyramidIndex> index;
+    bool loaded_from_file = false;
+  };
   ShapeFeatures computeFeatures(const std::string& bytes, const std::string& format,
                                 const std::string& name, PreparedMesh* prepared,
-                                std::map<std::string, double>* seconds) const;
+                                std::map<std::string, double>* seconds,
+                                const Cancellation& cancel) const;
   // Replaces the in-memory state with the store's active vocabulary (caller holds write_).
   void reloadState(bool try_index_file);
-  // Replaces it with the given vocabulary, its pyramids and the shapes' names and labels
-  // (caller holds write_); loads the index file when asked and it matches, else builds it.
-  void installState(std::optional<VocabularyRecord> active,
-                    const std::vector<std::pair<int64_t, Eigen::VectorXd>>& pyramids,
-                    const std::vector<ShapeRecord>& catalog, bool try_index_file);
+  // The state of a vocabulary, its pyramids and the shapes' names and labels; loads the
+  // index file when asked and it matches (any unreadable file is rebuilt), else builds the
+  // index. Changes nothing; may throw.
+  State makeState(std::optional<VocabularyRecord> active,
+                  const std::vector<std::pair<int64_t, Eigen::VectorXd>>& pyramids,
+                  const std::vector<ShapeRecord>& catalog, bool try_index_file);
+  // Serves `state` from now on (caller holds write_). Does not throw.
+  void installState(State&& state) noexcept;
+  // saveIndex(), a failure only logged (the index file is a cache: the next start rebuilds).
+  void saveIndexQuietly();
   // The database state an index file is built from.
   std::string indexTag(int64_t vocabulary_id, size_t shapes);
   QueryResult rank(const Eigen::VectorXd& query, int64_t exclude, int top_k, bool exact) const;
   void checkWritable() const;
+  // The reader's limits for client meshes (--max-vertices).
+  ReadLimits readLimits() const;
 
   CollectionOptions options_;
   std::string index_path_;

@@ -16,6 +16,7 @@
 #include <unordered_set>
 
 #include "util/error.h"
+#include "util/file.h"
 #include "util/hash.h"
 
 namespace shape {
@@ -154,17 +155,7 @@ class FlannIndex final : public PyramidIndex {
     head << kMagic << "\n" << tag << "\n"
          << indexKindName(kind_) << " " << dim_ << " " << points_.size() << " " << body.size()
          << " " << fnv1a64(body) << "\n";
-    const std::string tmp = tempPath(path);
-    {
-      std::ofstream out(tmp, std::ios::binary);
-      out << head.str() << body;
-      out.flush();
-      if (!out) {
-        std::filesystem::remove(tmp);
-        throw Error(ErrorCode::kIo, "cannot write index file '" + path + "'");
-      }
-    }
-    std::filesystem::rename(tmp, path);
+    writeFileDurably(path, head.str() + body);
   }
 
  private:
@@ -213,6 +204,9 @@ std::unique_ptr<PyramidIndex> loadFlannIndex(
   };
   std::ifstream in(path, std::ios::binary);
   if (!in) return fail("no index file");
+  std::error_code size_error;
+  const uintmax_t file_size = std::filesystem::file_size(path, size_error);
+  if (size_error) return fail("unreadable (" + size_error.message() + ")");
   std::string magic, file_tag, kind_name;
   std::getline(in, magic);
   std::getline(in, file_tag);
@@ -225,11 +219,15 @@ std::unique_ptr<PyramidIndex> loadFlannIndex(
   std::istringstream header(line);
   if (!(header >> kind_name >> dim >> count >> body_size >> checksum)) return fail("corrupt header");
   if (kind_name != indexKindName(kind)) return fail("built as " + kind_name);
+  // Every size is checked against the file before anything is allocated from it.
+  const std::streamoff at = in.tellg();
+  if (at < 0 || body_size != file_size - static_cast<uintmax_t>(at))
+    return fail("corrupt (the header's size does not match the file)");
   std::string body(body_size, '\0');
   if (!in.read(body.data(), static_cast<std::streamsize>(body_size)) || fnv1a64(body) != checksum)
     return fail("corrupt (checksum mismatch)");
   const size_t point_bytes = sizeof(int64_t) + 1;
-  if (count * point_bytes > body.size()) return fail("corrupt (point table)");
+  if (count > body.size() / point_bytes) return fail("corrupt (point table)");
   std::vector<Point> order(count);
   std::unordered_set<int64_t> ids;
   for (size_t p = 0; p < count; ++p) {

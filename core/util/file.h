@@ -12,4 +12,10 @@ namespace shape {
 std::string readFileBytes(const std::string& path, const std::string& what = "file",
                           ErrorCode code = ErrorCode::kIo);
 
+// Replaces the file at `path` with `bytes` so that a crash at any moment leaves either the
+// old file or the new one, whole: writes a temporary file beside it, fsyncs it, renames it
+// over `path` and fsyncs the folder. Throws Error(kIo) naming the step that failed (the
+// temporary file is then removed).
+void writeFileDurably(const std::string& path, const std::string& bytes);
+
 }  // namespace shape
