@@ -267,19 +267,7 @@ TEST(Fsg, CorrespondenceBetweenPosesAndConsistentSegments) {
   EXPECT_GE(agreement, 0.7);
 }
 
-// errorCodeName() of the Error that f() throws; "none" when it returns, "other: ..." for
-// anything else.
-template <class F>
-std::string thrownCode(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return errorCodeName(e.code());
-  } catch (const std::exception& e) {
-    return std::string("other: ") + e.what();
-  }
-  return "none";
-}
+using test::thrownCode;
 
 TEST(Fsg, CancellationStopsTheDescriptorAndItsUses) {
   const Described d = describeMesh(bumpyCapsule(24, 40));

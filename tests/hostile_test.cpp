@@ -65,20 +65,7 @@ Mesh sphereWithDebris() {
     pieces.push_back(icosphere(0));
     pieces.back().V *= 0.2;
   }
-  Mesh out;
-  int nv = 0, nf = 0;
-  for (const Mesh& p : pieces) nv += p.numVertices(), nf += p.numFaces();
-  out.V.resize(nv, 3);
-  out.F.resize(nf, 3);
-  int v0 = 0, f0 = 0;
-  for (size_t c = 0; c < pieces.size(); ++c) {
-    out.V.middleRows(v0, pieces[c].numVertices()) = pieces[c].V;
-    out.V.middleRows(v0, pieces[c].numVertices()).col(0).array() += 3.0 * static_cast<double>(c);
-    out.F.middleRows(f0, pieces[c].numFaces()) = pieces[c].F.array() + v0;
-    v0 += pieces[c].numVertices();
-    f0 += pieces[c].numFaces();
-  }
-  return out;
+  return disjointUnion(pieces);
 }
 
 struct MeshCase {
@@ -181,9 +168,12 @@ class Hostile : public ::testing::Test {
     ASSERT_TRUE(train(server_->stub(), 8, &tr, kToken).ok());
   }
   static void TearDownTestSuite() {
-    if (server_ && server_->alive())
-      std::cout << "[ peak RSS ] shape-server after the hostile suite: "
-                << peakRssKib(server_->pid()) / 1024 << " MiB\n";
+    if (server_ && server_->alive()) {
+      // The largest input is a few MiB: the server's memory must stay of that order.
+      const long mib = peakRssKib(server_->pid()) / 1024;
+      std::cout << "[ peak RSS ] shape-server after the hostile suite: " << mib << " MiB\n";
+      if (mib > 512) ADD_FAILURE() << "the server's peak RSS reached " << mib << " MiB";
+    }
     delete server_;
     delete dir_;
   }
@@ -497,6 +487,22 @@ bool waitForRunning(ShapeRetrieval::Stub& stub, int running, int waiting,
   return false;
 }
 
+// An ingest of a 45,000-vertex torus on its own thread (seconds of eigen-solve); *status
+// receives its outcome.
+std::thread slowIngest(ShapeRetrieval::Stub& stub, grpc::ClientContext* context,
+                       grpc::Status* status) {
+  return std::thread([&stub, context, status] {
+    v1::IngestReply r;
+    auto w = stub.Ingest(context, &r);
+    v1::IngestChunk chunk;
+    chunk.mutable_header()->set_name("slow.off");
+    chunk.set_data(torusOff(300, 150));
+    w->Write(chunk);
+    w->WritesDone();
+    *status = w->Finish();
+  });
+}
+
 TEST(Admission, CheapCallsAreServedWhileHeavyCallsFillTheQueue) {
   TempDir dir("admission");
   ServerProcess server(dir.file("a.db"), {"--heavy-calls", "1", "--heavy-queue", "1"});
@@ -554,20 +560,9 @@ TEST(Admission, ACancelledHeavyCallFreesItsSlotWithinASecond) {
   ServerProcess server(dir.file("c.db"), {"--heavy-calls", "1", "--heavy-queue", "0"});
   auto& stub = server.stub();
   // Ingest (nothing trained: the slow ingest computes its spectrum, then would store it).
-  std::atomic<bool> done{false};
   grpc::Status slow_status;
   auto slow_ctx = ctx("", 120);
-  std::thread slow([&] {
-    v1::IngestReply r;
-    auto w = stub.Ingest(slow_ctx.get(), &r);
-    v1::IngestChunk chunk;
-    chunk.mutable_header()->set_name("slow.off");
-    chunk.set_data(torusOff(300, 150));
-    w->Write(chunk);
-    w->WritesDone();
-    slow_status = w->Finish();
-    done = true;
-  });
+  std::thread slow = slowIngest(stub, slow_ctx.get(), &slow_status);
   ASSERT_TRUE(waitForRunning(stub, 1, 0, ""));
   std::this_thread::sleep_for(std::chrono::milliseconds(500));  // well inside the eigen-solve
   v1::IngestReply r;
@@ -605,16 +600,7 @@ TEST(Admission, GraceIsEnforcedOnShutdown) {
   auto& stub = server.stub();
   auto slow_ctx = ctx("", 120);
   grpc::Status slow_status;
-  std::thread slow([&] {
-    v1::IngestReply r;
-    auto w = stub.Ingest(slow_ctx.get(), &r);
-    v1::IngestChunk chunk;
-    chunk.mutable_header()->set_name("slow.off");
-    chunk.set_data(torusOff(300, 150));
-    w->Write(chunk);
-    w->WritesDone();
-    slow_status = w->Finish();
-  });
+  std::thread slow = slowIngest(stub, slow_ctx.get(), &slow_status);
   ASSERT_TRUE(waitForRunning(stub, 1, 0, ""));
   const auto start = Clock::now();
   const int rc = server.stop();

@@ -20,27 +20,8 @@
 namespace shape {
 namespace {
 
-// errorCodeName() of the Error that f() throws; "none" when it returns, "other: ..." for
-// anything else.
-template <class F>
-std::string thrownCode(F&& f, std::string* message = nullptr) {
-  try {
-    f();
-  } catch (const Error& e) {
-    if (message) *message = e.what();
-    return errorCodeName(e.code());
-  } catch (const std::exception& e) {
-    return std::string("other: ") + e.what();
-  }
-  return "none";
-}
-
-// A Cancellation that has already fired.
-Cancellation fired() {
-  Cancellation c([] { return false; });
-  c.cancel();
-  return c;
-}
+using test::fired;
+using test::thrownCode;
 
 TEST(Measures, PerfectRankingScoresOne) {
   const Scores s = scoreRanking({true, true, true, false, false, false}, 3);

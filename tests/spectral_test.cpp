@@ -22,50 +22,13 @@
 namespace shape {
 namespace {
 
+using test::fired;
+using test::disjointUnion;
+using test::thrownCode;
+
 Mesh unitArea(Mesh m) {
   normalizeArea(m);
   return m;
-}
-
-// errorCodeName() of the Error that f() throws; "none" when it returns, "other: ..." for
-// anything else.
-template <class F>
-std::string thrownCode(F&& f, std::string* message = nullptr) {
-  try {
-    f();
-  } catch (const Error& e) {
-    if (message) *message = e.what();
-    return errorCodeName(e.code());
-  } catch (const std::exception& e) {
-    return std::string("other: ") + e.what();
-  }
-  return "none";
-}
-
-// A Cancellation that has already fired.
-Cancellation fired() {
-  Cancellation c([] { return false; });
-  c.cancel();
-  return c;
-}
-
-// The pieces side by side (disjoint, 3 apart along x), as one mesh.
-Mesh disjointUnion(const std::vector<Mesh>& pieces) {
-  Mesh out;
-  int nv = 0, nf = 0;
-  for (const Mesh& p : pieces) nv += p.numVertices(), nf += p.numFaces();
-  out.V.resize(nv, 3);
-  out.F.resize(nf, 3);
-  int v0 = 0, f0 = 0;
-  for (size_t c = 0; c < pieces.size(); ++c) {
-    const Mesh& p = pieces[c];
-    out.V.middleRows(v0, p.numVertices()) = p.V;
-    out.V.middleRows(v0, p.numVertices()).col(0).array() += 3.0 * static_cast<double>(c);
-    out.F.middleRows(f0, p.numFaces()) = p.F.array() + v0;
-    v0 += p.numVertices();
-    f0 += p.numFaces();
-  }
-  return out;
 }
 
 TEST(Laplacian, StiffnessAndMassProperties) {

@@ -13,6 +13,8 @@
 #include "mesh/mesh.h"
 #include "mesh/primitives.h"
 #include "mesh/write_mesh.h"
+#include "util/cancel.h"
+#include "util/error.h"
 
 namespace shape::test {
 
@@ -143,6 +145,47 @@ inline void writeArticulatedSet(const TempDir& dir, std::string* labels, std::st
   }
   *labels = tsv.str();
   *cla = c.str();
+}
+
+// errorCodeName() of the Error that f() throws; "none" when it returns, "other: ..." for
+// anything else.
+template <class F>
+inline std::string thrownCode(F&& f, std::string* message = nullptr) {
+  try {
+    f();
+  } catch (const Error& e) {
+    if (message) *message = e.what();
+    return errorCodeName(e.code());
+  } catch (const std::exception& e) {
+    return std::string("other: ") + e.what();
+  }
+  return "none";
+}
+
+// A Cancellation that has already fired.
+inline Cancellation fired() {
+  Cancellation c([] { return false; });
+  c.cancel();
+  return c;
+}
+
+// The pieces side by side (disjoint, 3 apart along x), as one mesh.
+inline Mesh disjointUnion(const std::vector<Mesh>& pieces) {
+  Mesh out;
+  int nv = 0, nf = 0;
+  for (const Mesh& p : pieces) nv += p.numVertices(), nf += p.numFaces();
+  out.V.resize(nv, 3);
+  out.F.resize(nf, 3);
+  int v0 = 0, f0 = 0;
+  for (size_t c = 0; c < pieces.size(); ++c) {
+    const Mesh& p = pieces[c];
+    out.V.middleRows(v0, p.numVertices()) = p.V;
+    out.V.middleRows(v0, p.numVertices()).col(0).array() += 3.0 * static_cast<double>(c);
+    out.F.middleRows(f0, p.numFaces()) = p.F.array() + v0;
+    v0 += p.numVertices();
+    f0 += p.numFaces();
+  }
+  return out;
 }
 
 }  // namespace shape::test
