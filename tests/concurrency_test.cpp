@@ -57,8 +57,8 @@ std::vector<PoolMesh> torusPool(int n) {
   for (int i = 0; i < n; ++i) {
     const int nu = 10 + i % 15, nv = 6 + (i / 15) % 4;
     const double r = 0.30 + 0.01 * (i / 60);
-    pool.push_back({"torus-" + std::to_string(i) + ".off", offBytes(torus(1.0, r, nu, nv)),
-                    nu * nv});
+    pool.push_back(
+        {"torus-" + std::to_string(i) + ".off", offBytes(torus(1.0, r, nu, nv)), nu * nv});
   }
   return pool;
 }
@@ -72,10 +72,10 @@ double phaseSeconds() {
 // ended in a way it must not.
 struct Ledger {
   std::mutex m;
-  std::vector<int64_t> live;    // stored and not (being) deleted, in ingest order
-  std::set<int64_t> seen;       // every id a non-duplicate ingest returned
-  std::set<int64_t> deleted;    // ids handed to remove(), before the call
-  int64_t hot_id = 0;           // the mesh both ingest threads send; never deleted
+  std::vector<int64_t> live;  // stored and not (being) deleted, in ingest order
+  std::set<int64_t> seen;     // every id a non-duplicate ingest returned
+  std::set<int64_t> deleted;  // ids handed to remove(), before the call
+  int64_t hot_id = 0;         // the mesh both ingest threads send; never deleted
   std::vector<std::pair<int64_t, bool>> hot_results;  // (id, duplicate)
   int ingested = 0, removed = 0, trains = 0, by_id_ok = 0, by_mesh_ok = 0, not_trained = 0,
       not_found = 0;
@@ -95,8 +95,8 @@ std::string describe(const Error& e) {
 void checkMatches(const QueryResult& r, int k, int64_t self, const std::string& what,
                   Ledger& ledger) {
   if (static_cast<int>(r.matches.size()) > k)
-    ledger.problem(what + ": " + std::to_string(r.matches.size()) + " matches for k = " +
-                   std::to_string(k));
+    ledger.problem(what + ": " + std::to_string(r.matches.size()) +
+                   " matches for k = " + std::to_string(k));
   for (size_t i = 0; i < r.matches.size(); ++i) {
     const QueryMatch& m = r.matches[i];
     if (m.id == self) ledger.problem(what + ": the query shape is among its own matches");
@@ -190,8 +190,9 @@ TEST_P(Concurrency, IngestQueryDeleteAndTrainAtOnce) {
           ledger.problem("ingest " + p.name + ": " + describe(e));
         }
       }
-      if (mine < 6) ledger.problem("ingest thread " + std::to_string(t) + " stored only " +
-                                   std::to_string(mine) + " shapes");
+      if (mine < 6)
+        ledger.problem("ingest thread " + std::to_string(t) + " stored only " +
+                       std::to_string(mine) + " shapes");
       ++ingest_threads_done;
     };
 

@@ -169,10 +169,11 @@ class Hostile : public ::testing::Test {
   }
   static void TearDownTestSuite() {
     if (server_ && server_->alive()) {
-      // The largest input is a few MiB: the server's memory must stay of that order.
+      // The largest input is a few MiB: the server's memory must stay far below a GiB (it
+      // peaks near 60 MiB, about 420 MiB under AddressSanitizer).
       const long mib = peakRssKib(server_->pid()) / 1024;
       std::cout << "[ peak RSS ] shape-server after the hostile suite: " << mib << " MiB\n";
-      if (mib > 512) ADD_FAILURE() << "the server's peak RSS reached " << mib << " MiB";
+      if (mib > 1024) ADD_FAILURE() << "the server's peak RSS reached " << mib << " MiB";
     }
     delete server_;
     delete dir_;

@@ -98,7 +98,10 @@ class ServerProcess {
     int status = 0;
     waitpid(pid_, &status, 0);
     pid_ = -1;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    // The log (and any sanitizer report in it) goes away with the test's folder: show it.
+    if (rc != 0) std::cerr << "shape-server exited with " << rc << "; its log:\n" << log();
+    return rc;
   }
   void kill9() {
     ::kill(pid_, SIGKILL);
