@@ -324,6 +324,27 @@ TEST(Index, SavesLoadsAndRejectsStaleOrCorruptFiles) {
   EXPECT_FALSE(loadIndex(path, "gen=1", data, 16, p, o, &reason));
   EXPECT_NE(reason.find("corrupt"), std::string::npos) << reason;
 
+  // Lying sizes in the header (body larger than the file, point count that overflows) are
+  // refused before anything is allocated from them: a clean reason, never a throw.
+  built->save(path, "gen=1");
+  std::ostringstream bytes;
+  bytes << std::ifstream(path, std::ios::binary).rdbuf();
+  const std::string text = bytes.str();
+  const size_t line3 = text.find('\n', text.find('\n') + 1) + 1;
+  const size_t end3 = text.find('\n', line3);
+  std::istringstream header(text.substr(line3, end3 - line3));
+  std::string kind, dim, count, body, sum;
+  header >> kind >> dim >> count >> body >> sum;
+  for (const std::string& lie : {kind + " " + dim + " " + count + " 999999999999999 " + sum,
+                                 kind + " " + dim + " 18446744073709551615 " + body + " " + sum,
+                                 kind + " " + dim + " " + count + " -1 " + sum}) {
+    test::writeText(path, text.substr(0, line3) + lie + text.substr(end3));
+    std::unique_ptr<PyramidIndex> none;
+    EXPECT_NO_THROW(none = loadIndex(path, "gen=1", data, 16, p, o, &reason)) << lie;
+    EXPECT_FALSE(none) << lie;
+    EXPECT_NE(reason.find("corrupt"), std::string::npos) << lie << ": " << reason;
+  }
+
   // Inserts and deletes take effect without a rebuild.
   Eigen::VectorXd fresh = data[0].second;
   loaded->add(99999, fresh);
