@@ -141,8 +141,7 @@ class ShapeService::HeavyCall {
       : service_(service), context_(context) {
     const auto now_sys = std::chrono::system_clock::now();
     const auto now = std::chrono::steady_clock::now();
-    limit_ = now + service.options_.max_call;
-    deadline_ = limit_;
+    deadline_ = now + service.options_.max_call;
     const auto client = context->deadline();
     if (client < now_sys + service.options_.max_call) {
       deadline_ =
@@ -194,7 +193,7 @@ class ShapeService::HeavyCall {
  private:
   ShapeService& service_;
   grpc::ServerContext* context_;
-  std::chrono::steady_clock::time_point limit_, deadline_;
+  std::chrono::steady_clock::time_point deadline_;
   bool client_deadline_ = false;
   Cancellation cancel_;
 };
@@ -425,14 +424,15 @@ Status ShapeService::Query(grpc::ServerContext* context, const v1::QueryRequest*
     reply->set_seconds(r.seconds);
     return Status::OK;
   };
-  if (request->target_case() == v1::QueryRequest::kMesh)
+  if (request->target_case() == v1::QueryRequest::kMesh) {
+    int top_k = 0;
     return heavy(
-        context, [&] { checkQuery(*request, options_.limits); },
+        context, [&] { top_k = checkQuery(*request, options_.limits); },
         [&](const HeavyCall& call) -> Status {
-          return fill(collection_.queryByMesh(request->mesh(), request->format(),
-                                              checkQuery(*request, options_.limits),
+          return fill(collection_.queryByMesh(request->mesh(), request->format(), top_k,
                                               request->exact(), call.cancel()));
         });
+  }
   return cheap(context, Access::kRead, [&]() -> Status {
     const int top_k = checkQuery(*request, options_.limits);
     return fill(collection_.queryById(request->id(), top_k, request->exact()));

@@ -33,18 +33,7 @@ namespace shape {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-// A mesh as the bytes of an OFF file (what a client sends).
-std::string offBytes(const Mesh& m) {
-  std::ostringstream o;
-  o.precision(17);
-  o << "OFF\n" << m.numVertices() << " " << m.numFaces() << " 0\n";
-  for (int v = 0; v < m.numVertices(); ++v)
-    o << m.V(v, 0) << " " << m.V(v, 1) << " " << m.V(v, 2) << "\n";
-  for (int f = 0; f < m.numFaces(); ++f)
-    o << "3 " << m.F(f, 0) << " " << m.F(f, 1) << " " << m.F(f, 2) << "\n";
-  return o.str();
-}
+using test::offBytes;
 
 struct PoolMesh {
   std::string name, bytes;

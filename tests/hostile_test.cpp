@@ -30,17 +30,6 @@ std::string objOf(const Mesh& m) {
   return o.str();
 }
 
-std::string offOf(const Mesh& m) {
-  std::ostringstream o;
-  o.precision(17);
-  o << "OFF\n" << m.numVertices() << " " << m.numFaces() << " 0\n";
-  for (int v = 0; v < m.numVertices(); ++v)
-    o << m.V(v, 0) << " " << m.V(v, 1) << " " << m.V(v, 2) << "\n";
-  for (int f = 0; f < m.numFaces(); ++f)
-    o << "3 " << m.F(f, 0) << " " << m.F(f, 1) << " " << m.F(f, 2) << "\n";
-  return o.str();
-}
-
 template <class T>
 void put(std::string& s, T v) {
   s.append(reinterpret_cast<const char*>(&v), sizeof v);
@@ -127,10 +116,10 @@ std::vector<MeshCase> hostileMeshes() {
   c.push_back(
       {"nul-first.obj", std::string("\0v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", 32), INVALID, ""});
   // A declared format that does not match, an unknown one.
-  c.push_back({"mismatch.ply", offOf(tetrahedron(1)), INVALID, ""});
+  c.push_back({"mismatch.ply", offBytes(tetrahedron(1)), INVALID, ""});
   // Coordinates: 1e308 (the area overflows), denormals (the area is zero), inf.
-  c.push_back({"huge-coordinates.off", offOf(tetrahedron(1e308)), INVALID, ""});
-  c.push_back({"denormal.off", offOf(tetrahedron(1e-310)), INVALID, ""});
+  c.push_back({"huge-coordinates.off", offBytes(tetrahedron(1e308)), INVALID, ""});
+  c.push_back({"denormal.off", offBytes(tetrahedron(1e-310)), INVALID, ""});
   c.push_back({"inf.off",
                "OFF\n4 4 0\n0 0 0\n1e999 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n",
                INVALID, ""});
@@ -149,7 +138,7 @@ std::vector<MeshCase> hostileMeshes() {
     c.push_back({"polygon-300k.off", o.str(), SIZE, "vertices"});
   }
   // Many components: more than the eigen-solver separates.
-  c.push_back({"many-components.off", offOf(sphereWithDebris()), INVALID, "numerical failure"});
+  c.push_back({"many-components.off", offBytes(sphereWithDebris()), INVALID, "numerical failure"});
   return c;
 }
 

@@ -188,4 +188,16 @@ inline Mesh disjointUnion(const std::vector<Mesh>& pieces) {
   return out;
 }
 
+// A mesh as the bytes of an OFF file (what a client sends).
+inline std::string offBytes(const Mesh& m) {
+  std::ostringstream o;
+  o.precision(17);
+  o << "OFF\n" << m.numVertices() << " " << m.numFaces() << " 0\n";
+  for (int v = 0; v < m.numVertices(); ++v)
+    o << m.V(v, 0) << " " << m.V(v, 1) << " " << m.V(v, 2) << "\n";
+  for (int f = 0; f < m.numFaces(); ++f)
+    o << "3 " << m.F(f, 0) << " " << m.F(f, 1) << " " << m.F(f, 2) << "\n";
+  return o.str();
+}
+
 }  // namespace shape::test
