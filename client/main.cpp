@@ -155,8 +155,10 @@ int main(int argc, char** argv) {
   train->add_option("--vocab", tr.vocabulary_size, "Vocabulary size (default: server's)");
   train->add_option("--coding", tr.coding, "hard, soft, uncertainty")
       ->check(CLI::IsMember({"hard", "soft", "uncertainty"}));
-  train->add_option("--levels", tr.levels, "ISPM levels (-1 = none; default: server's)")
-      ->check(CLI::Range(-1, 7));
+  int train_levels = 0;
+  auto* train_levels_flag =
+      train->add_option("--levels", train_levels, "ISPM levels 0..7 (0 = no partitions; default: server's)")
+          ->check(CLI::Range(0, 7));
   train->add_option("--combine", tr.combine, "single, sum, spm")
       ->check(CLI::IsMember({"single", "sum", "spm"}));
   train->add_option("--distance", tr.distance, "l1, l2, chi2")
@@ -292,7 +294,10 @@ int main(int argc, char** argv) {
     if (list->parsed())
       return shape::runList(conn, list_after, list_limit, list_label, list_json, std::cout, std::cerr);
     if (del->parsed()) return shape::runDelete(conn, delete_ids, std::cout, std::cerr);
-    if (train->parsed()) return shape::runTrain(conn, tr, std::cout, std::cerr);
+    if (train->parsed()) {
+      if (train_levels_flag->count()) tr.levels = train_levels;
+      return shape::runTrain(conn, tr, std::cout, std::cerr);
+    }
     if (stats->parsed()) return shape::runStats(conn, stats_json, std::cout, std::cerr);
   } catch (const shape::Error& e) {
     std::cerr << "error (" << shape::errorCodeName(e.code()) << "): " << e.what() << "\n";

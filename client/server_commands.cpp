@@ -428,12 +428,11 @@ grpc::Status train(Client& client, const TrainArgs& a, v1::TrainReply* reply) {
   v1::TrainRequest req;
   req.set_vocabulary_size(a.vocabulary_size);
   req.set_coding(a.coding);
-  req.set_levels(a.levels);
+  if (a.levels) req.set_levels(*a.levels);
   req.set_combine(a.combine);
   req.set_distance(a.distance);
   req.set_seed(a.seed);
   req.set_restarts(a.restarts);
-  req.set_max_samples(a.max_samples);
   req.set_activate_id(a.activate_id);
   auto ctx = client.context(20);  // training takes longer than other calls
   return client.stub().TrainVocabulary(ctx.get(), req, reply);
@@ -559,7 +558,7 @@ int runEvaluateServer(const ConnectionArgs& c, const EvaluateArgs& a, std::ostre
     TrainArgs t;
     t.vocabulary_size = a.options.vocabulary.size;
     t.coding = codingName(a.options.coding);
-    t.levels = a.options.pyramid.levels == 0 ? -1 : a.options.pyramid.levels;
+    t.levels = a.options.pyramid.levels;
     t.combine = combineName(a.options.pyramid.combine);
     t.distance = histogramDistanceName(a.options.pyramid.distance);
     t.seed = a.options.vocabulary.seed;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <iosfwd>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -35,7 +36,8 @@ struct QueryArgs {
 };
 
 struct TrainArgs {
-  int vocabulary_size = 0, levels = 0, restarts = 0, max_samples = 0;
+  int vocabulary_size = 0, restarts = 0;
+  std::optional<int> levels;  // ISPM levels, 0 = no partitions; unset = the server's default
   std::string coding, combine, distance;
   unsigned seed = 0;
   int64_t activate_id = 0;

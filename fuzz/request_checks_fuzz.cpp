@@ -56,7 +56,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       case 2: {
         shape::v1::TrainRequest m;
         if (!parse(&m, data, size)) return 0;
-        shape::checkTrain(m);
+        shape::trainParamsOf(m);
         break;
       }
       case 3: {

@@ -96,18 +96,26 @@ int checkList(const v1::ListRequest& r) {
   return r.page_size() == 0 ? 100 : r.page_size();
 }
 
-void checkTrain(const v1::TrainRequest& r) {
+TrainParams trainParamsOf(const v1::TrainRequest& r) {
   if (r.activate_id() < 0) invalid("activate_id must be 0 or a vocabulary id");
-  if (r.activate_id() > 0) return;  // the other fields are not used
+  TrainParams p;
+  if (r.activate_id() > 0) {  // the other fields are not used
+    p.activate_id = r.activate_id();
+    return p;
+  }
   checkRange("vocabulary_size", r.vocabulary_size(), kMinVocabularySize, kMaxVocabularySize, true);
-  if (r.levels() < -1 || r.levels() > kMaxLevels)
-    invalid("levels must be -1 (no partitions), 0 (the default) or 1.." +
-            std::to_string(kMaxLevels) + ", got " + std::to_string(r.levels()));
+  if (r.has_levels()) checkRange("levels", r.levels(), 0, kMaxLevels, false);
   checkRange("restarts", r.restarts(), 1, kMaxRestarts, true);
   checkRange("max_samples", r.max_samples(), 1, kMaxTrainSamples, true);
-  if (!r.coding().empty()) parseCoding(r.coding());
-  if (!r.combine().empty()) parseCombine(r.combine());
-  if (!r.distance().empty()) parseHistogramDistance(r.distance());
+  if (r.vocabulary_size()) p.vocabulary_size = r.vocabulary_size();
+  if (!r.coding().empty()) p.coding = parseCoding(r.coding());
+  if (r.has_levels()) p.levels = r.levels();
+  if (!r.combine().empty()) p.combine = parseCombine(r.combine());
+  if (!r.distance().empty()) p.distance = parseHistogramDistance(r.distance());
+  if (r.seed()) p.seed = r.seed();
+  if (r.restarts()) p.restarts = r.restarts();
+  if (r.max_samples()) p.max_samples = r.max_samples();
+  return p;
 }
 
 FsgOptions fsgOptionsOf(const v1::FsgParams& p, int* eigenpairs) {

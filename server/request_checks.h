@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <string>
 
+#include "collection/collection.h"
 #include "fsg/fsg_apps.h"
 #include "fsg/fsg_descriptor.h"
 #include "shape_retrieval.pb.h"
@@ -53,7 +54,7 @@ void checkMeshSize(size_t bytes, const std::string& name, const RequestLimits& l
 int checkQuery(const v1::QueryRequest& request, const RequestLimits& limits);
 // The page size of a List (0 = 100) after its checks.
 int checkList(const v1::ListRequest& request);
-void checkTrain(const v1::TrainRequest& request);
+TrainParams trainParamsOf(const v1::TrainRequest& request);
 
 // FSG options and eigenpairs (0 = 100) of a request, after their checks.
 FsgOptions fsgOptionsOf(const v1::FsgParams& params, int* eigenpairs);

@@ -476,21 +476,12 @@ Status ShapeService::Delete(grpc::ServerContext* context, const v1::DeleteReques
 
 Status ShapeService::TrainVocabulary(grpc::ServerContext* context, const v1::TrainRequest* request,
                                      v1::TrainReply* reply) {
+  TrainParams params;
   return heavy(
-      context, [&] { checkTrain(*request); },
+      context, [&] { params = trainParamsOf(*request); },
       [&](const HeavyCall& call) -> Status {
-        TrainParams p;
-        p.vocabulary_size = request->vocabulary_size();
-        p.coding = request->coding();
-        p.levels = request->levels();
-        p.combine = request->combine();
-        p.distance = request->distance();
-        p.seed = request->seed();
-        p.restarts = request->restarts();
-        p.max_samples = request->max_samples();
-        p.activate_id = request->activate_id();
         std::map<std::string, double> seconds;
-        const VocabularyRecord v = collection_.train(p, call.cancel(), &seconds);
+        const VocabularyRecord v = collection_.train(params, call.cancel(), &seconds);
         fillVocabulary(v, reply->mutable_vocabulary());
         for (const auto& [k, s] : seconds) (*reply->mutable_seconds())[k] = s;
         return Status::OK;

@@ -387,6 +387,7 @@ TEST_F(Hostile, RequestFieldsAreBounded) {
   expectCode("vocabulary 100000", INVALID, tr([](auto* r) { r->set_vocabulary_size(100000); }));
   expectCode("vocabulary 1", INVALID, tr([](auto* r) { r->set_vocabulary_size(1); }));
   expectCode("levels 100", INVALID, tr([](auto* r) { r->set_levels(100); }));
+  expectCode("levels -1", INVALID, tr([](auto* r) { r->set_levels(-1); }));
   expectCode("restarts 1e6", INVALID, tr([](auto* r) { r->set_restarts(1000000); }));
   expectCode("max_samples -5", INVALID, tr([](auto* r) { r->set_max_samples(-5); }));
   expectCode("coding x", INVALID, tr([](auto* r) { r->set_coding("x"); }));

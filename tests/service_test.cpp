@@ -364,6 +364,20 @@ TEST(Service, EightConcurrentClientsOfAHundredQueries) {
     EXPECT_DOUBLE_EQ(again.matches(i).distance(), first.matches(i).distance());
   }
   EXPECT_EQ(stats(server.stub()).vocabularies(), 2);
+
+  // levels = 0 means no partitions (one level distance); unset takes the default (one
+  // partition level: two level distances).
+  v1::TrainRequest flat;
+  flat.set_vocabulary_size(12);
+  flat.set_levels(0);
+  v1::TrainReply flat_reply;
+  auto c2 = ctx();
+  ASSERT_TRUE(server.stub().TrainVocabulary(c2.get(), flat, &flat_reply).ok());
+  EXPECT_NE(flat_reply.vocabulary().options().find(" levels=0 "), std::string::npos);
+  v1::QueryReply flat_query;
+  ASSERT_TRUE(queryId(server.stub(), ids[3], 5, &flat_query).ok());
+  EXPECT_EQ(flat_query.matches(0).level_distances_size(), 1);
+  EXPECT_EQ(again.matches(0).level_distances_size(), 2);
 }
 
 TEST(Service, EvaluateThroughTheServerEqualsEvaluateLocal) {

@@ -443,23 +443,14 @@ VocabularyRecord Collection::train(const TrainParams& params, const Cancellation
     store_->activateVocabulary(rec.id, histograms);
   } else {
     RetrievalOptions o = options_.pipeline;
-    if (params.vocabulary_size) {
-      if (params.vocabulary_size < 2 || params.vocabulary_size > 4096)
-        throw Error(ErrorCode::kInvalidArgument, "vocabulary_size must be 2..4096");
-      o.vocabulary.size = params.vocabulary_size;
-    }
-    if (!params.coding.empty()) o.coding = parseCoding(params.coding);
-    if (!params.combine.empty()) o.pyramid.combine = parseCombine(params.combine);
-    if (!params.distance.empty()) o.pyramid.distance = parseHistogramDistance(params.distance);
-    if (params.levels < -1 || params.levels > 7)
-      throw Error(ErrorCode::kInvalidArgument, "levels must be 0..7 (-1 for none)");
-    if (params.levels) o.pyramid.levels = std::max(0, params.levels);
-    if (params.seed) o.vocabulary.seed = params.seed;
-    if (params.restarts < 0 || params.restarts > 100)
-      throw Error(ErrorCode::kInvalidArgument, "restarts must be 1..100");
-    if (params.restarts) o.vocabulary.restarts = params.restarts;
-    if (params.max_samples < 0) throw Error(ErrorCode::kInvalidArgument, "max_samples must be positive");
-    if (params.max_samples) o.vocabulary.max_samples = params.max_samples;
+    if (params.vocabulary_size) o.vocabulary.size = *params.vocabulary_size;
+    if (params.coding) o.coding = *params.coding;
+    if (params.levels) o.pyramid.levels = *params.levels;
+    if (params.combine) o.pyramid.combine = *params.combine;
+    if (params.distance) o.pyramid.distance = *params.distance;
+    if (params.seed) o.vocabulary.seed = *params.seed;
+    if (params.restarts) o.vocabulary.restarts = *params.restarts;
+    if (params.max_samples) o.vocabulary.max_samples = *params.max_samples;
 
     const auto features = store_->loadFeatures();
     lap("load");

@@ -56,14 +56,18 @@ struct IngestResult {
   std::map<std::string, double> seconds;
 };
 
-struct TrainParams {  // 0 / "" = the collection's default
-  int vocabulary_size = 0;
-  std::string coding, combine, distance;
-  int levels = 0;     // -1 = no partitions
-  unsigned seed = 0;
-  int restarts = 0;
-  int max_samples = 0;
-  int64_t activate_id = 0;  // instead of training, activate this stored vocabulary
+// What a training changes; an unset field takes the collection's default. Values are
+// typed and range-checked by the caller (the gRPC adapter checks every request field).
+struct TrainParams {
+  std::optional<int> vocabulary_size;  // words per descriptor channel
+  std::optional<Coding> coding;
+  std::optional<int> levels;           // ISPM levels, 0 = no partitions
+  std::optional<Combine> combine;
+  std::optional<HistogramDistance> distance;
+  std::optional<unsigned> seed;
+  std::optional<int> restarts;
+  std::optional<int> max_samples;      // descriptors sampled for k-means
+  int64_t activate_id = 0;             // > 0: activate this stored vocabulary instead
 };
 
 struct QueryMatch {
