@@ -8,7 +8,8 @@
 #include <utility>
 #include <vector>
 
-#include "retrieval/pipeline.h"
+#include "retrieval/evaluate_dataset.h"
+#include "retrieval/options.h"
 
 namespace shape {
 

@@ -33,7 +33,6 @@ add_library(shape_descriptors
   descriptors/wks.cpp
   descriptors/sihks.cpp
   descriptors/sgws.cpp
-  descriptors/point_distance.cpp
   descriptors/descriptor.cpp)
 target_link_libraries(shape_descriptors PUBLIC shape_spectral PRIVATE OpenMP::OpenMP_CXX)
 shape_warnings(shape_descriptors)
@@ -41,7 +40,8 @@ shape_warnings(shape_descriptors)
 add_library(shape_bof
   bof/kmeans.cpp
   bof/vocabulary.cpp
-  bof/pyramid.cpp)
+  bof/pyramid.cpp
+  bof/fused_pyramid.cpp)
 target_link_libraries(shape_bof PUBLIC shape_util Eigen3::Eigen PRIVATE OpenMP::OpenMP_CXX)
 shape_warnings(shape_bof)
 
@@ -54,14 +54,18 @@ add_library(shape_retrieval
   retrieval/measures.cpp
   retrieval/dataset.cpp
   retrieval/spectrum_cache.cpp
-  retrieval/pipeline.cpp)
+  retrieval/options.cpp
+  retrieval/features.cpp
+  retrieval/training.cpp
+  retrieval/query_expansion.cpp
+  retrieval/evaluate_dataset.cpp)
 target_link_libraries(shape_retrieval PUBLIC shape_descriptors shape_bof shape_fsg PRIVATE OpenMP::OpenMP_CXX)
 shape_warnings(shape_retrieval)
 
 # Store and index: SQLite and FLANN each behind one header, in one .cpp.
 
 add_library(shape_store store/store.cpp)
-target_link_libraries(shape_store PUBLIC shape_bof PRIVATE SQLite::SQLite3)
+target_link_libraries(shape_store PUBLIC shape_retrieval PRIVATE SQLite::SQLite3)
 shape_warnings(shape_store)
 
 add_library(shape_index index/index.cpp index/flann_index.cpp)
@@ -71,7 +75,7 @@ shape_warnings(shape_index)
 set_source_files_properties(index/flann_index.cpp PROPERTIES
   COMPILE_OPTIONS "-Wno-pedantic;-Wno-unused-parameter;-Wno-unused-variable;-Wno-sign-compare;-Wno-deprecated-declarations;-Wno-unused-but-set-variable;-Wno-maybe-uninitialized;-Wno-nonnull")
 
-# The service's domain logic (no gRPC): collection = store + index + pipeline.
+# The service's domain logic (no gRPC): collection = store + index + retrieval.
 add_library(shape_collection collection/collection.cpp)
 target_link_libraries(shape_collection PUBLIC shape_retrieval shape_store shape_index
                       PRIVATE OpenMP::OpenMP_CXX)

@@ -174,7 +174,7 @@ int main(int argc, char** argv) {
     }
     options.index.kind = shape::parseIndexKind(index_kind);
     shape::setDescriptorChannels(options.pipeline, descriptor);
-    if (options.pipeline.descriptor.type == shape::DescriptorType::kFsg) {
+    if (options.pipeline.use_fsg) {
       std::cerr << "error: --descriptor fsg is for evaluate --local; the server's FSG calls "
                    "are Register, Correspond and Segment\n";
       return 2;

@@ -107,8 +107,6 @@ StatusCode statusCodeOf(ErrorCode code) {
       return StatusCode::FAILED_PRECONDITION;
     case ErrorCode::kResourceExhausted:
       return StatusCode::RESOURCE_EXHAUSTED;
-    case ErrorCode::kAlreadyExists:
-      return StatusCode::ALREADY_EXISTS;
     case ErrorCode::kCancelled:
       return StatusCode::CANCELLED;
     case ErrorCode::kUnavailable:

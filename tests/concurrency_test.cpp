@@ -340,7 +340,7 @@ TEST_P(Concurrency, IngestQueryDeleteAndTrainAtOnce) {
     EXPECT_EQ(stored_hot, 1);
 
     // The database: intact, exactly the shapes ingested and not deleted.
-    Store& store = collection.store();
+    Store store(db);  // a second connection to the same database
     EXPECT_EQ(store.integrityCheck(), "ok");
     EXPECT_EQ(store.countShapes(), ledger.ingested - ledger.removed);
     std::vector<int64_t> expected = ledger.live;

@@ -5,7 +5,6 @@
 #include <cmath>
 
 #include "descriptors/descriptor.h"
-#include "descriptors/point_distance.h"
 #include "mesh/prepare_mesh.h"
 #include "mesh/primitives.h"
 #include "test_util.h"
@@ -69,15 +68,6 @@ TEST(Sgws, DimensionIsRTimesRPlus3Over2) {
   d.drop_duplicates = true;
   EXPECT_EQ(sgwsDimension(d), 3);
   EXPECT_EQ(sgws(b, d).cols(), 3);
-}
-
-TEST(PointDistance, ChiSquared) {
-  Eigen::VectorXd a(3), b(3);
-  a << 1, 2, 0;
-  b << 3, 2, 0;
-  EXPECT_DOUBLE_EQ(chi2Distance(a, b), 4.0 / 4.0);
-  EXPECT_DOUBLE_EQ(chi2Distance(a, b), chi2Distance(b, a));
-  EXPECT_DOUBLE_EQ(chi2Distance(a, a), 0.0);
 }
 
 // A shape with no symmetry (so no repeated eigenvalues that truncation could split).

@@ -5,6 +5,7 @@
 #include <random>
 #include <sstream>
 
+#include "bof/fused_pyramid.h"
 #include "bof/kmeans.h"
 #include "bof/pyramid.h"
 #include "bof/vocabulary.h"
@@ -12,7 +13,11 @@
 #include "mesh/write_mesh.h"
 #include "retrieval/dataset.h"
 #include "retrieval/measures.h"
-#include "retrieval/pipeline.h"
+#include "retrieval/evaluate_dataset.h"
+#include "retrieval/features.h"
+#include "retrieval/options.h"
+#include "retrieval/query_expansion.h"
+#include "retrieval/training.h"
 #include "test_util.h"
 #include "util/cancel.h"
 #include "util/error.h"
@@ -206,9 +211,9 @@ TEST(Pyramid, FusedChannelsAddTheirWeightedDistancesAndFlipTogether) {
   o.levels = L;
   o.distance = HistogramDistance::kChi2;
   o.combine = Combine::kSum;
-  const Eigen::VectorXd A = pyramidOf(da, pa, nullptr, v, Coding::kHard, L),
-                        B = pyramidOf(db, pb, nullptr, v, Coding::kHard, L),
-                        Bf = pyramidOf(db, -pb, nullptr, v, Coding::kHard, L);
+  const Eigen::VectorXd A = fusedPyramid(da, pa, nullptr, v, Coding::kHard, L),
+                        B = fusedPyramid(db, pb, nullptr, v, Coding::kHard, L),
+                        Bf = fusedPyramid(db, -pb, nullptr, v, Coding::kHard, L);
   EXPECT_EQ(A.size(), pyramidLength(K0 + K1, L));
   EXPECT_NEAR(pyramidDistance(A, B, K0 + K1, o), pyramidDistance(A, Bf, K0 + K1, o), 1e-12);
   // Level 0 (no flip): χ² of the fused vector = Σ_c weight_c χ²_c of each channel's own.
@@ -222,8 +227,8 @@ TEST(Pyramid, FusedChannelsAddTheirWeightedDistancesAndFlipTogether) {
     c0 += ch.words;
   }
   o.levels = 0;
-  const Eigen::VectorXd A0 = pyramidOf(da, pa, nullptr, v, Coding::kHard, 0),
-                        B0 = pyramidOf(db, pb, nullptr, v, Coding::kHard, 0);
+  const Eigen::VectorXd A0 = fusedPyramid(da, pa, nullptr, v, Coding::kHard, 0),
+                        B0 = fusedPyramid(db, pb, nullptr, v, Coding::kHard, 0);
   EXPECT_NEAR(pyramidDistance(A0, B0, K0 + K1, o), expected, 1e-12);
 }
 
@@ -335,7 +340,7 @@ TEST(Cancellation, AFiredCancellationStopsKMeansTrainingAndDistances) {
 
   std::vector<Eigen::VectorXd> pyramids;
   for (int i = 0; i < 6; ++i)
-    pyramids.push_back(pyramidOf(d[i], phi2[i], nullptr, v, o.coding, o.pyramid.levels));
+    pyramids.push_back(fusedPyramid(d[i], phi2[i], nullptr, v, o.coding, o.pyramid.levels));
   EXPECT_EQ(thrownCode([&] { distanceMatrix(pyramids, v.size(), o.pyramid, cancelled); }),
             "cancelled");
   const Eigen::MatrixXd D = distanceMatrix(pyramids, v.size(), o.pyramid);

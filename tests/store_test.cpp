@@ -258,6 +258,17 @@ TEST(Index, OneLevelIndexDistanceIsTheFlipAwarePyramidDistance) {
   EXPECT_NEAR(best, pyramidDistance(v[0].second, v[1].second, 8, p), 1e-5);
 }
 
+// The n nearest of an index's ranking (its search re-ranks a pool of `pool` candidates).
+std::vector<Candidate> nearest(const PyramidIndex& index, const Eigen::VectorXd& q, int n,
+                               int pool = 200) {
+  SearchParams params;
+  params.sorted = n;
+  params.pool = pool;
+  std::vector<Candidate> all = index.search(q, params);
+  all.resize(std::min<size_t>(all.size(), static_cast<size_t>(n)));
+  return all;
+}
+
 TEST(Index, ApproximateRecallAt10AgainstBruteForce) {
   PyramidOptions p;
   p.levels = 1;
@@ -277,11 +288,12 @@ TEST(Index, ApproximateRecallAt10AgainstBruteForce) {
     int hits = 0, total = 0;
     for (int q = 0; q < 100; ++q) {
       const Eigen::VectorXd& query = data[q * 79].second;
-      const auto truth = exact->search(query, 10);
-      // The collection re-ranks 200 candidates exactly; recall is that of the candidates.
-      const auto cand = approx->search(query, 200);
+      const auto truth = nearest(*exact, query, 10);
+      // The index re-ranks 200 candidates exactly: its top 10 against the true top 10.
+      const auto served = nearest(*approx, query, 10);
+      ASSERT_EQ(served.size(), 10u);
       std::set<int64_t> ids;
-      for (const auto& c : cand) ids.insert(c.id);
+      for (const auto& c : served) ids.insert(c.id);
       for (const auto& t : truth) hits += ids.count(t.id);
       total += static_cast<int>(truth.size());
     }
@@ -306,7 +318,8 @@ TEST(Index, SavesLoadsAndRejectsStaleOrCorruptFiles) {
   auto loaded = loadIndex(path, "gen=1", data, 16, p, o, &reason);
   ASSERT_TRUE(loaded) << reason;
   for (int q = 0; q < 20; ++q) {
-    const auto a = built->search(data[q * 100].second, 10), b = loaded->search(data[q * 100].second, 10);
+    const auto a = nearest(*built, data[q * 100].second, 10),
+               b = nearest(*loaded, data[q * 100].second, 10);
     ASSERT_EQ(a.size(), b.size());
     for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].id, b[i].id);
   }
@@ -349,10 +362,16 @@ TEST(Index, SavesLoadsAndRejectsStaleOrCorruptFiles) {
   Eigen::VectorXd fresh = data[0].second;
   loaded->add(99999, fresh);
   loaded->remove(data[0].first);
-  const auto r = loaded->search(fresh, 3);
+  SearchParams params;
+  params.sorted = 3;
+  const auto r = loaded->search(fresh, params);
   ASSERT_FALSE(r.empty());
   EXPECT_EQ(r[0].id, 99999);
+  EXPECT_DOUBLE_EQ(r[0].distance, 0.0);  // exact distances, not the index's own
   for (const auto& c : r) EXPECT_NE(c.id, data[0].first);
+  EXPECT_EQ(loaded->pyramid(data[0].first), nullptr);
+  ASSERT_NE(loaded->pyramid(99999), nullptr);
+  EXPECT_EQ(*loaded->pyramid(99999), fresh);
 }
 
 }  // namespace

@@ -4,7 +4,9 @@
 #include <cmath>
 #include <numeric>
 
+#include "util/enum_names.h"
 #include "util/error.h"
+#include "util/parallel.h"
 
 namespace shape {
 
@@ -117,37 +119,40 @@ double pyramidDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int w
   return d;
 }
 
+Eigen::MatrixXd distanceMatrix(const std::vector<Eigen::VectorXd>& pyramids, int words,
+                               const PyramidOptions& options, const Cancellation& cancel) {
+  const int N = static_cast<int>(pyramids.size());
+  Eigen::MatrixXd D = Eigen::MatrixXd::Zero(N, N);
+  ParallelErrors errors;  // a vector that does not fit the layout, a cancellation
+#pragma omp parallel for schedule(dynamic, 8)
+  for (int i = 0; i < N; ++i) {
+    errors.run([&] {
+      cancel.check("the distance matrix");
+      for (int j = i + 1; j < N; ++j)
+        D(i, j) = pyramidDistance(pyramids[i], pyramids[j], words, options);
+    });
+  }
+  errors.rethrow();
+  for (int i = 0; i < N; ++i)
+    for (int j = 0; j < i; ++j) D(i, j) = D(j, i);
+  return D;
+}
+
+namespace {
+constexpr EnumName<Combine> kCombineNames[] = {
+    {Combine::kSingle, "single"}, {Combine::kSum, "sum"}, {Combine::kSpm, "spm"}};
+constexpr EnumName<HistogramDistance> kDistanceNames[] = {{HistogramDistance::kL1, "l1"},
+                                                          {HistogramDistance::kL2, "l2"},
+                                                          {HistogramDistance::kChi2, "chi2"}};
+}  // namespace
+
 Combine parseCombine(const std::string& name) {
-  if (name == "single") return Combine::kSingle;
-  if (name == "sum") return Combine::kSum;
-  if (name == "spm") return Combine::kSpm;
-  throw Error(ErrorCode::kInvalidArgument, "unknown level combination '" + name +
-                                               "' (use single, sum or spm)");
+  return parseEnum(kCombineNames, name, "level combination");
 }
-
 HistogramDistance parseHistogramDistance(const std::string& name) {
-  if (name == "l1") return HistogramDistance::kL1;
-  if (name == "l2") return HistogramDistance::kL2;
-  if (name == "chi2") return HistogramDistance::kChi2;
-  throw Error(ErrorCode::kInvalidArgument, "unknown distance '" + name + "' (use l1, l2 or chi2)");
+  return parseEnum(kDistanceNames, name, "distance");
 }
-
-const char* combineName(Combine c) {
-  switch (c) {
-    case Combine::kSingle: return "single";
-    case Combine::kSum: return "sum";
-    case Combine::kSpm: return "spm";
-  }
-  return "spm";
-}
-
-const char* histogramDistanceName(HistogramDistance d) {
-  switch (d) {
-    case HistogramDistance::kL1: return "l1";
-    case HistogramDistance::kL2: return "l2";
-    case HistogramDistance::kChi2: return "chi2";
-  }
-  return "l2";
-}
+const char* combineName(Combine c) { return enumName(kCombineNames, c); }
+const char* histogramDistanceName(HistogramDistance d) { return enumName(kDistanceNames, d); }
 
 }  // namespace shape

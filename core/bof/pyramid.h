@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "util/cancel.h"
+
 namespace shape {
 
 enum class Combine {
@@ -44,6 +46,12 @@ std::vector<double> levelDistances(const Eigen::VectorXd& a, const Eigen::Vector
 // The combined distance of levelDistances().
 double pyramidDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
                        const PyramidOptions& options);
+
+// N by N distances between pyramid vectors (symmetric, zero diagonal), rows in parallel.
+// Throws Error(kInvalidArgument) when a vector does not fit the layout, Error(kCancelled) once
+// `cancel` fires (checked per row).
+Eigen::MatrixXd distanceMatrix(const std::vector<Eigen::VectorXd>& pyramids, int words,
+                               const PyramidOptions& options, const Cancellation& cancel = {});
 
 // Distance between two vectors in the chosen metric (χ²: Σ (a-b)²/(a+b), zero terms skipped).
 double vectorDistance(const Eigen::Ref<const Eigen::VectorXd>& a,

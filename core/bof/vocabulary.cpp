@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "bof/kmeans.h"
+#include "util/enum_names.h"
 #include "util/error.h"
 
 namespace shape {
@@ -189,22 +190,13 @@ std::vector<VocabularyChannel> channelsFromString(const std::string& text) {
   return out;
 }
 
-Coding parseCoding(const std::string& name) {
-  if (name == "hard") return Coding::kHard;
-  if (name == "soft") return Coding::kSoft;
-  if (name == "uncertainty") return Coding::kUncertainty;
-  throw Error(ErrorCode::kInvalidArgument,
-              "unknown coding '" + name + "' (use hard, soft or uncertainty)");
-}
+namespace {
+constexpr EnumName<Coding> kCodingNames[] = {
+    {Coding::kHard, "hard"}, {Coding::kSoft, "soft"}, {Coding::kUncertainty, "uncertainty"}};
+}  // namespace
 
-const char* codingName(Coding coding) {
-  switch (coding) {
-    case Coding::kHard: return "hard";
-    case Coding::kSoft: return "soft";
-    case Coding::kUncertainty: return "uncertainty";
-  }
-  return "soft";
-}
+Coding parseCoding(const std::string& name) { return parseEnum(kCodingNames, name, "coding"); }
+const char* codingName(Coding coding) { return enumName(kCodingNames, coding); }
 
 void saveVocabulary(const std::string& path, const Vocabulary& v) {
   std::ofstream o(path);

@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <iostream>
+#include <set>
 
-#include "descriptors/descriptor.h"
+#include "bof/pyramid.h"
+#include "retrieval/query_expansion.h"
+#include "retrieval/training.h"
 #include "util/error.h"
 #include "util/parallel.h"
 #include "util/timer.h"
@@ -20,18 +23,8 @@ void checkTopK(int top_k) {
 
 }  // namespace
 
-RetrievalOptions Collection::optionsOf(const RetrievalOptions& base, const VocabularyRecord& v) {
-  RetrievalOptions o = base;
-  o.vocabulary = v.vocabulary.options;
-  o.coding = v.coding;
-  o.pyramid = v.pyramid;
-  o.area_weighted = v.area_weighted;
-  return o;
-}
-
 Eigen::VectorXd Collection::pyramidOf(const ShapeFeatures& f, const VocabularyRecord& v) {
-  return shape::pyramidOf(f.descriptor, f.phi2, v.area_weighted ? &f.mass : nullptr, v.vocabulary,
-                         v.coding, v.pyramid.levels);
+  return shapePyramid(f, v.vocabulary, v.coding, v.pyramid.levels, v.area_weighted);
 }
 
 Collection::Collection(const std::string& db_path, CollectionOptions options)
@@ -83,12 +76,10 @@ Collection::State Collection::makeState(
     const std::vector<ShapeRecord>& catalog, bool try_index_file) {
   State state;
   if (active) {
-    std::map<int64_t, const Eigen::VectorXd*> by_id;
-    for (const auto& [id, v] : pyramids) by_id[id] = &v;
-    for (const ShapeRecord& r : catalog) {
-      auto it = by_id.find(r.id);
-      if (it != by_id.end()) state.entries[r.id] = {r.name, r.label, *it->second};
-    }
+    std::set<int64_t> with_pyramid;
+    for (const auto& entry : pyramids) with_pyramid.insert(entry.first);
+    for (const ShapeRecord& r : catalog)
+      if (with_pyramid.count(r.id)) state.entries[r.id] = {r.name, r.label};
   }
   // The index is loaded or built without the state lock, so queries keep being served under
   // the old state meanwhile (the caller holds write_, so nothing else changes the store).
@@ -172,19 +163,12 @@ ShapeFeatures Collection::computeFeatures(const std::string& bytes, const std::s
                     std::to_string(kMinVertices) + " (e.g. a tetrahedron)");
   if (seconds) (*seconds)["read"] = watch.lap();
   cancel.check("reading the mesh");
-  const Eigenbasis basis = computeEigenbasis(
-      pm.mesh, eigenOptionsFor(options_.pipeline, pm.mesh.numVertices()), cancel);
+  const Eigenbasis basis = computeShapeSpectrum(pm.mesh, options_.pipeline, cancel);
   if (seconds) (*seconds)["spectrum"] = watch.lap();
   cancel.check("the spectrum");
-  ShapeFeatures f;
-  f.descriptor = pointDescriptor(basis, options_.pipeline, cancel);
+  ShapeFeatures f = computeShapeFeatures(basis, options_.pipeline, options_.keep_spectra, cancel);
   cancel.check("the descriptor");
   if (seconds) (*seconds)["descriptor"] = watch.lap();
-  f.eigenvalues = basis.values;
-  f.phi2 = secondEigenvector(basis);
-  f.mass = basis.mass;
-  f.max_residual = basis.max_residual;
-  if (options_.keep_spectra) f.vectors = basis.vectors;
   if (prepared) *prepared = std::move(pm);
   return f;
 }
@@ -250,11 +234,12 @@ IngestResult Collection::ingest(const IngestInput& in, const Cancellation& cance
     // state is reloaded from the database so that the two agree.
     try {
       std::unique_lock<std::shared_mutex> state(state_);
-      entries_[out.id] = {rec.name, rec.label, histogram};
+      entries_[out.id] = {rec.name, rec.label};
       if (chooseIndexKind(static_cast<int64_t>(entries_.size()), options_.index) !=
-          parseIndexKind(index_->name())) {
-        std::vector<std::pair<int64_t, Eigen::VectorXd>> pyramids;
-        for (const auto& [id, e] : entries_) pyramids.emplace_back(id, e.pyramid);
+          index_->kind()) {
+        std::vector<std::pair<int64_t, Eigen::VectorXd>> pyramids(index_->pyramids().begin(),
+                                                                  index_->pyramids().end());
+        pyramids.emplace_back(out.id, histogram);
         index_ = buildIndex(pyramids, active->vocabulary.size(), active->pyramid, options_.index);
       } else {
         index_->add(out.id, histogram);
@@ -279,62 +264,54 @@ QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int 
   Stopwatch watch;
   QueryResult out;
   out.vocabulary_id = active_->id;
-  const int words = active_->vocabulary.size();
-  const PyramidOptions& p = active_->pyramid;
-  std::vector<int64_t> ids;
-  const int want = top_k + (exclude ? 1 : 0);
-  if (exact || index_->name() == "exact" ||
-      static_cast<int64_t>(entries_.size()) <= std::max(want, options_.candidates)) {
-    for (const auto& [id, e] : entries_) ids.push_back(id);
-  } else {
-    for (const Candidate& c : index_->search(query, std::max(options_.candidates, 20 * want)))
-      ids.push_back(c.id);
-  }
-  struct Scored {
-    int64_t id;
-    double d;
-    const Entry* entry;
-  };
-  std::vector<Scored> scored;
-  scored.reserve(ids.size());
-  for (int64_t id : ids) {
-    if (id == exclude) continue;
-    auto it = entries_.find(id);
-    if (it == entries_.end()) continue;
-    scored.push_back({id, pyramidDistance(query, it->second.pyramid, words, p), &it->second});
-  }
+  const int words = index_->words();
+  const PyramidOptions& p = index_->pyramidOptions();
+  const int m = std::max(0, options_.pipeline.query_expansion);
+  SearchParams params;
+  params.sorted = std::max(top_k, m);
+  params.pool = std::max(options_.candidates, 20 * (top_k + (exclude ? 1 : 0)));
+  params.exclude = exclude;
+  params.exact = exact;
+  std::vector<Candidate> scored = index_->search(query, params);
   out.candidates = static_cast<int>(scored.size());
-  auto before = [](const Scored& a, const Scored& b) {
-    return a.d < b.d || (a.d == b.d && a.id < b.id);
-  };
-  // Query expansion (RetrievalOptions::query_expansion): the mean of the query's distances
-  // and those of its m nearest candidates, over the same candidates.
-  const size_t m = std::min<size_t>(static_cast<size_t>(std::max(0, options_.pipeline.query_expansion)),
-                                    scored.size());
-  std::vector<const Eigen::VectorXd*> near;
-  if (m > 0) {
-    std::partial_sort(scored.begin(), scored.begin() + static_cast<long>(m), scored.end(), before);
-    for (size_t i = 0; i < m; ++i) near.push_back(&scored[i].entry->pyramid);
-    // With an approximate index the expansion re-ranks the query's own candidates only.
-    // Searching the index again around the nearest shape and adding its candidates gave
-    // recall@10 1.0 instead of 0.9965 at 100,000 shapes, but p99 11.4 ms instead of 8.1.
-    for (Scored& s : scored) {
-      double sum = s.d;
-      for (const Eigen::VectorXd* n : near) sum += pyramidDistance(*n, s.entry->pyramid, words, p);
-      s.d = sum / static_cast<double>(m + 1);
-    }
+  std::vector<const Eigen::VectorXd*> pyramid(scored.size());
+  for (size_t x = 0; x < scored.size(); ++x) pyramid[x] = index_->pyramid(scored[x].id);
+  // Query expansion over the same candidates: with an approximate index it re-ranks the
+  // query's own candidates only.
+  const size_t near = std::min(static_cast<size_t>(m), scored.size());
+  if (near > 0) {
+    std::vector<double> d(scored.size());
+    for (size_t x = 0; x < scored.size(); ++x) d[x] = scored[x].distance;
+    const std::vector<double> e =
+        expandScores(d, static_cast<int>(near), [&](int i, int x) {
+          return pyramidDistance(*pyramid[i], *pyramid[x], words, p);
+        });
+    for (size_t x = 0; x < scored.size(); ++x) scored[x].distance = e[x];
   }
+  // The nearest shapes keep their own pyramids for the per-level distances.
+  std::vector<const Eigen::VectorXd*> nearest(pyramid.begin(), pyramid.begin() + near);
+  std::vector<size_t> order(scored.size());
+  for (size_t x = 0; x < order.size(); ++x) order[x] = x;
   const size_t k = std::min<size_t>(static_cast<size_t>(top_k), scored.size());
-  std::partial_sort(scored.begin(), scored.begin() + static_cast<long>(k), scored.end(), before);
+  std::partial_sort(order.begin(), order.begin() + static_cast<long>(k), order.end(),
+                    [&](size_t a, size_t b) {
+                      return scored[a].distance < scored[b].distance ||
+                             (scored[a].distance == scored[b].distance &&
+                              scored[a].id < scored[b].id);
+                    });
   for (size_t r = 0; r < k; ++r) {
-    const Entry& e = *scored[r].entry;
-    std::vector<double> levels = levelDistances(query, e.pyramid, words, p);
-    for (const Eigen::VectorXd* n : near) {
-      const std::vector<double> more = levelDistances(*n, e.pyramid, words, p);
+    const Candidate& c = scored[order[r]];
+    const Eigen::VectorXd& v = *pyramid[order[r]];
+    std::vector<double> levels = levelDistances(query, v, words, p);
+    for (const Eigen::VectorXd* n : nearest) {
+      const std::vector<double> more = levelDistances(*n, v, words, p);
       for (size_t l = 0; l < levels.size(); ++l) levels[l] += more[l];
     }
-    for (double& l : levels) l /= static_cast<double>(near.size() + 1);
-    out.matches.push_back({scored[r].id, e.name, e.label, scored[r].d, std::move(levels)});
+    for (double& l : levels) l /= static_cast<double>(nearest.size() + 1);
+    auto e = entries_.find(c.id);
+    out.matches.push_back({c.id, e == entries_.end() ? "" : e->second.name,
+                           e == entries_.end() ? "" : e->second.label, c.distance,
+                           std::move(levels)});
   }
   out.seconds = watch.lap();
   return out;
@@ -344,14 +321,14 @@ QueryResult Collection::queryById(int64_t id, int top_k, bool exact) {
   checkTopK(top_k);
   Stopwatch watch;
   std::shared_lock<std::shared_mutex> lock(state_);
-  auto it = entries_.find(id);
-  if (it == entries_.end()) {
+  const Eigen::VectorXd* pyramid = active_ ? index_->pyramid(id) : nullptr;
+  if (!pyramid) {
     lock.unlock();
     store_->getShape(id, false);  // throws kNotFound for an unknown id
     throw Error(ErrorCode::kNotTrained,
                 "no vocabulary is trained yet: call TrainVocabulary (shape-client train) first");
   }
-  QueryResult r = rank(it->second.pyramid, id, top_k, exact);
+  QueryResult r = rank(*pyramid, id, top_k, exact);
   r.seconds = watch.lap();
   return r;
 }
@@ -463,7 +440,7 @@ VocabularyRecord Collection::train(const TrainParams& params, const Cancellation
     std::vector<TrainingShape> training;
     training.reserve(features.size());
     for (const auto& [id, f] : features)
-      training.push_back({&f.descriptor, &f.phi2, &f.mass, hash_of[id]});
+      training.push_back(trainingShape(f, hash_of[id]));
     cancel.check(what);
     rec.vocabulary = trainInHashOrder(training, o, cancel);
     rec.vocabulary.descriptor = describeOptions(o);
@@ -542,7 +519,7 @@ CollectionEvaluation Collection::evaluate(const Cancellation& cancel) {
       it = class_index.emplace(e.label, static_cast<int>(classes.size())).first;
       classes.push_back(e.label);
     }
-    pyramids.push_back(e.pyramid);
+    pyramids.push_back(*index_->pyramid(id));
     labels.push_back(it->second);
   }
   if (pyramids.size() < 2)

@@ -1,6 +1,6 @@
 // The retrieval service's domain logic, free of gRPC: a stored collection of shapes (Store),
-// the active vocabulary and every shape's pyramid under it in memory, and the candidate
-// index (PyramidIndex). The gRPC service in server/ is a thin adapter over this class, and
+// the active vocabulary and the index (PyramidIndex) of every shape's pyramid under it in
+// memory. The gRPC service in server/ is a thin adapter over this class, and
 // tests and benchmarks call it directly.
 //
 // Concurrency: any number of queries run at once (shared lock on the in-memory state);
@@ -23,7 +23,8 @@
 #include "fsg/fsg_apps.h"
 #include "index/index.h"
 #include "retrieval/measures.h"
-#include "retrieval/pipeline.h"
+#include "retrieval/features.h"
+#include "retrieval/options.h"
 #include "store/store.h"
 #include "util/cancel.h"
 
@@ -138,21 +139,17 @@ class Collection {
   void saveIndex();
   // From now on writes fail with Error(kUnavailable); reads keep working.
   void beginShutdown() { shutting_down_ = true; }
-  Store& store() { return *store_; }
   const CollectionOptions& options() const { return options_; }
 
   // The pyramid of a shape's stored features under a vocabulary record.
   static Eigen::VectorXd pyramidOf(const ShapeFeatures& features, const VocabularyRecord& v);
-  // The retrieval options a vocabulary record's histograms were made with.
-  static RetrievalOptions optionsOf(const RetrievalOptions& base, const VocabularyRecord& v);
 
  private:
   struct Entry {
     std::string name, label;
-    Eigen::VectorXd pyramid;
   };
-  // What queries are served from: the active vocabulary, every shape's pyramid under it and
-  // the index over them.
+  // What queries are served from: the active vocabulary, the names and labels of the shapes
+  // with a histogram under it, and the index, which holds their pyramids and ranks them.
   struct State {
     std::optional<VocabularyRecord> active;
     std::map<int64_t, Entry> entries;
@@ -189,7 +186,7 @@ class Collection {
   mutable std::shared_mutex state_;     // guards the members below
   std::optional<VocabularyRecord> active_;
   std::map<int64_t, Entry> entries_;    // every shape with a histogram under active_
-  std::unique_ptr<PyramidIndex> index_;
+  std::unique_ptr<PyramidIndex> index_; // their pyramids
   std::atomic<bool> shutting_down_{false};
 };
 

@@ -1,29 +1,26 @@
 #include "descriptors/descriptor.h"
 
+#include "util/enum_names.h"
 #include "util/error.h"
 
 namespace shape {
+namespace {
+constexpr EnumName<DescriptorType> kDescriptorNames[] = {{DescriptorType::kSgws, "sgws"},
+                                                         {DescriptorType::kHks, "hks"},
+                                                         {DescriptorType::kWks, "wks"},
+                                                         {DescriptorType::kSihks, "sihks"}};
+constexpr EnumName<SgwsScales> kScalesNames[] = {{SgwsScales::kPaper, "paper"},
+                                                 {SgwsScales::kAuthors, "authors"}};
+}  // namespace
 
 DescriptorType parseDescriptorType(const std::string& name) {
-  if (name == "sgws") return DescriptorType::kSgws;
-  if (name == "hks") return DescriptorType::kHks;
-  if (name == "wks") return DescriptorType::kWks;
-  if (name == "sihks") return DescriptorType::kSihks;
-  if (name == "fsg") return DescriptorType::kFsg;
-  throw Error(ErrorCode::kInvalidArgument,
-              "unknown descriptor '" + name + "' (use sgws, hks, wks, sihks or fsg)");
+  return parseEnum(kDescriptorNames, name, "descriptor");
 }
-
-const char* descriptorTypeName(DescriptorType type) {
-  switch (type) {
-    case DescriptorType::kSgws: return "sgws";
-    case DescriptorType::kHks: return "hks";
-    case DescriptorType::kWks: return "wks";
-    case DescriptorType::kSihks: return "sihks";
-    case DescriptorType::kFsg: return "fsg";
-  }
-  return "sgws";
+const char* descriptorTypeName(DescriptorType type) { return enumName(kDescriptorNames, type); }
+SgwsScales parseSgwsScales(const std::string& name) {
+  return parseEnum(kScalesNames, name, "SGWS scales");
 }
+const char* sgwsScalesName(SgwsScales scales) { return enumName(kScalesNames, scales); }
 
 int descriptorDimension(const DescriptorOptions& options) {
   switch (options.type) {
@@ -31,9 +28,8 @@ int descriptorDimension(const DescriptorOptions& options) {
     case DescriptorType::kHks: return options.hks.num_times;
     case DescriptorType::kWks: return options.wks.num_energies;
     case DescriptorType::kSihks: return options.sihks.num_frequencies;
-    case DescriptorType::kFsg: break;
   }
-  throw Error(ErrorCode::kInvalidArgument, "the fsg descriptor's width depends on its scales");
+  return sgwsDimension(options.sgws);
 }
 
 Eigen::MatrixXd computeDescriptor(const Eigenbasis& basis, const DescriptorOptions& options) {
@@ -42,9 +38,6 @@ Eigen::MatrixXd computeDescriptor(const Eigenbasis& basis, const DescriptorOptio
     case DescriptorType::kHks: return hks(basis, options.hks);
     case DescriptorType::kWks: return wks(basis, options.wks);
     case DescriptorType::kSihks: return sihks(basis, options.sihks);
-    case DescriptorType::kFsg:
-      throw Error(ErrorCode::kInvalidArgument,
-                  "the fsg descriptor is computed by fsgDescriptor() (core/fsg), not here");
   }
   return sgws(basis, options.sgws);
 }

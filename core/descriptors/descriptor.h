@@ -1,4 +1,6 @@
-// One entry point over every point signature, for the commands and the pipeline.
+// One entry point over every spectral point signature, for the commands and the pipeline.
+// (The feature structural graph descriptor, core/fsg/, is a retrieval channel of its own:
+// see retrieval/options.h.)
 #pragma once
 
 #include <Eigen/Core>
@@ -11,9 +13,7 @@
 
 namespace shape {
 
-// kFsg (the feature structural graph, core/fsg/) is computed one layer up, by the
-// retrieval pipeline; computeDescriptor() rejects it.
-enum class DescriptorType { kSgws, kHks, kWks, kSihks, kFsg };
+enum class DescriptorType { kSgws, kHks, kWks, kSihks };
 
 struct DescriptorOptions {
   DescriptorType type = DescriptorType::kSgws;  // which signature
@@ -26,8 +26,11 @@ struct DescriptorOptions {
 // "sgws", "hks", "wks", "sihks"; throws Error(kInvalidArgument) on anything else.
 DescriptorType parseDescriptorType(const std::string& name);
 const char* descriptorTypeName(DescriptorType type);
+// "paper", "authors".
+SgwsScales parseSgwsScales(const std::string& name);
+const char* sgwsScalesName(SgwsScales scales);
 
-// d, the width of computeDescriptor()'s result (not defined for kFsg: throws).
+// d, the width of computeDescriptor()'s result.
 int descriptorDimension(const DescriptorOptions& options);
 
 // #V by d signature of the chosen type.

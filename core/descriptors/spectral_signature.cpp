@@ -22,12 +22,4 @@ Eigen::VectorXd logspace(double a, double b, int n) {
   return v;
 }
 
-double firstNonZeroEigenvalue(const Eigenbasis& basis) {
-  const double top = basis.values[basis.size() - 1];
-  for (int l = 0; l < basis.size(); ++l)
-    if (basis.values[l] > 1e-8 * top) return basis.values[l];
-  throw Error(ErrorCode::kNumericalFailure,
-              "every computed eigenvalue is zero: compute more eigenpairs (k)");
-}
-
 }  // namespace shape

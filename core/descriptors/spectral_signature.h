@@ -14,8 +14,4 @@ Eigen::MatrixXd kernelSignature(const Eigenbasis& basis, const Eigen::MatrixXd& 
 // n log-spaced values from a to b inclusive (a, b > 0); n = 1 gives {a}.
 Eigen::VectorXd logspace(double a, double b, int n);
 
-// The smallest non-zero eigenvalue (the first one above 1e-8 λ_k): λ_2 on a connected mesh,
-// the first non-constant one on a mesh of several components.
-double firstNonZeroEigenvalue(const Eigenbasis& basis);
-
 }  // namespace shape

@@ -43,7 +43,9 @@ template <class Dist>
 class FlannIndex final : public PyramidIndex {
  public:
   FlannIndex(IndexKind kind, int words, const PyramidOptions& p, const IndexOptions& o)
-      : kind_(kind), words_(words), pyramid_(p), options_(o) {}
+      : PyramidIndex(words, p), kind_(kind), options_(o) {}
+
+  IndexKind kind() const override { return kind_; }
 
   // Builds over the pyramids (both orientations), or loads the structure from a FLANN file
   // written over the same points in the same order.
@@ -52,13 +54,14 @@ class FlannIndex final : public PyramidIndex {
     dim_ = static_cast<int>(pyramids.front().second.size());
     std::unordered_map<int64_t, const Eigen::VectorXd*> by_id;
     for (const auto& [id, v] : pyramids) by_id[id] = &v;
+    for (const auto& [id, v] : pyramids) keep(id, v);
     std::vector<Point> points;
     if (order) {
       points = *order;
     } else {
       for (const auto& [id, v] : pyramids) {
         points.push_back({id, false});
-        if (pyramid_.levels > 0) points.push_back({id, true});
+        if (pyramidOptions().levels > 0) points.push_back({id, true});
       }
     }
     auto& block = blocks_.emplace_back(points.size() * dim_);
@@ -67,7 +70,7 @@ class FlannIndex final : public PyramidIndex {
       if (it == by_id.end() || it->second->size() != dim_)
         throw Error(ErrorCode::kIo, "index file does not match the stored histograms");
       Eigen::Map<Eigen::VectorXf>(block.data() + r * dim_, dim_) =
-          indexVector(*it->second, words_, pyramid_, points[r].flipped);
+          indexVector(*it->second, words(), pyramidOptions(), points[r].flipped);
     }
     flann::Matrix<float> data(block.data(), points.size(), dim_);
     flann::seed_random(options_.seed);
@@ -81,20 +84,19 @@ class FlannIndex final : public PyramidIndex {
     for (size_t p = 0; p < points_.size(); ++p) point_ids_[points_[p].id].push_back(p);
   }
 
-  void add(int64_t id, const Eigen::VectorXd& v) override {
-    remove(id);
-    const int copies = pyramid_.levels > 0 ? 2 : 1;
+  void addPoints(int64_t id, const Eigen::VectorXd& v) override {
+    const int copies = pyramidOptions().levels > 0 ? 2 : 1;
     auto& block = blocks_.emplace_back(static_cast<size_t>(copies) * dim_);
     for (int c = 0; c < copies; ++c) {
       Eigen::Map<Eigen::VectorXf>(block.data() + c * dim_, dim_) =
-          indexVector(v, words_, pyramid_, c == 1);
+          indexVector(v, words(), pyramidOptions(), c == 1);
       point_ids_[id].push_back(points_.size());
       points_.push_back({id, c == 1});
     }
     index_->addPoints(flann::Matrix<float>(block.data(), copies, dim_));
   }
 
-  void remove(int64_t id) override {
+  void removePoints(int64_t id) override {
     auto it = point_ids_.find(id);
     if (it == point_ids_.end()) return;
     for (size_t p : it->second) index_->removePoint(p);
@@ -102,14 +104,14 @@ class FlannIndex final : public PyramidIndex {
     point_ids_.erase(it);
   }
 
-  std::vector<Candidate> search(const Eigen::VectorXd& q, int n) const override {
-    std::vector<Candidate> out;
+  std::vector<int64_t> propose(const Eigen::VectorXd& q, int n) const override {
+    std::vector<int64_t> out;
     const int64_t live = static_cast<int64_t>(point_ids_.size());
     if (n <= 0 || live == 0) return out;
     const size_t knn = static_cast<size_t>(
-        std::min<int64_t>(static_cast<int64_t>(n) * (pyramid_.levels > 0 ? 2 : 1),
+        std::min<int64_t>(static_cast<int64_t>(n) * (pyramidOptions().levels > 0 ? 2 : 1),
                           static_cast<int64_t>(points_.size() - removed_)));
-    Eigen::VectorXf query = indexVector(q, words_, pyramid_, false);
+    Eigen::VectorXf query = indexVector(q, words(), pyramidOptions(), false);
     std::vector<size_t> idx(knn);
     std::vector<float> dist(knn);
     flann::Matrix<float> qm(query.data(), 1, dim_);
@@ -122,13 +124,10 @@ class FlannIndex final : public PyramidIndex {
       if (idx[r] >= points_.size()) continue;  // FLANN pads short results
       const int64_t id = points_[idx[r]].id;
       if (!point_ids_.count(id) || !seen.insert(id).second) continue;
-      out.push_back({id, dist[r]});
+      out.push_back(id);
     }
     return out;
   }
-
-  int64_t size() const override { return static_cast<int64_t>(point_ids_.size()); }
-  std::string name() const override { return indexKindName(kind_); }
 
   void save(const std::string& path, const std::string& tag) const override {
     if (removed_ > 0) {
@@ -160,8 +159,6 @@ class FlannIndex final : public PyramidIndex {
 
  private:
   IndexKind kind_;
-  int words_;
-  PyramidOptions pyramid_;
   IndexOptions options_;
   int dim_ = 0;
   std::deque<std::vector<float>> blocks_;

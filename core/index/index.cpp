@@ -1,32 +1,24 @@
-// The index interface's shared parts and the brute-force index.
+// The index interface's shared parts (the pyramids and the exact ranking) and brute force.
 #include <algorithm>
 #include <cmath>
 #include <map>
 
 #include "index/flann_index.h"
 #include "index/index.h"
+#include "util/enum_names.h"
 #include "util/error.h"
 
 namespace shape {
 
-IndexKind parseIndexKind(const std::string& name) {
-  if (name == "auto") return IndexKind::kAuto;
-  if (name == "exact") return IndexKind::kExact;
-  if (name == "kdtree") return IndexKind::kKdTree;
-  if (name == "kmeans") return IndexKind::kKMeans;
-  throw Error(ErrorCode::kInvalidArgument,
-              "unknown index '" + name + "' (expected auto, exact, kdtree or kmeans)");
-}
+namespace {
+constexpr EnumName<IndexKind> kIndexNames[] = {{IndexKind::kAuto, "auto"},
+                                               {IndexKind::kExact, "exact"},
+                                               {IndexKind::kKdTree, "kdtree"},
+                                               {IndexKind::kKMeans, "kmeans"}};
+}  // namespace
 
-const char* indexKindName(IndexKind kind) {
-  switch (kind) {
-    case IndexKind::kAuto: return "auto";
-    case IndexKind::kExact: return "exact";
-    case IndexKind::kKdTree: return "kdtree";
-    case IndexKind::kKMeans: return "kmeans";
-  }
-  return "auto";
-}
+IndexKind parseIndexKind(const std::string& name) { return parseEnum(kIndexNames, name, "index"); }
+const char* indexKindName(IndexKind kind) { return enumName(kIndexNames, kind); }
 
 IndexKind chooseIndexKind(int64_t n, const IndexOptions& options) {
   if (options.kind != IndexKind::kAuto) return options.kind;
@@ -52,34 +44,59 @@ Eigen::VectorXf indexVector(const Eigen::VectorXd& pyramid, int words, const Pyr
   return out;
 }
 
+void PyramidIndex::add(int64_t id, const Eigen::VectorXd& pyramid) {
+  remove(id);
+  pyramids_[id] = pyramid;
+  addPoints(id, pyramid);
+}
+
+void PyramidIndex::remove(int64_t id) {
+  auto it = pyramids_.find(id);
+  if (it == pyramids_.end()) return;
+  removePoints(id);
+  pyramids_.erase(it);
+}
+
+const Eigen::VectorXd* PyramidIndex::pyramid(int64_t id) const {
+  auto it = pyramids_.find(id);
+  return it == pyramids_.end() ? nullptr : &it->second;
+}
+
+std::vector<Candidate> PyramidIndex::search(const Eigen::VectorXd& query,
+                                            const SearchParams& params) const {
+  std::vector<Candidate> out;
+  auto score = [&](int64_t id, const Eigen::VectorXd& v) {
+    if (id != params.exclude) out.push_back({id, pyramidDistance(query, v, words_, pyramid_)});
+  };
+  if (params.exact || kind() == IndexKind::kExact || size() <= params.pool) {
+    out.reserve(pyramids_.size());
+    for (const auto& [id, v] : pyramids_) score(id, v);
+  } else {
+    for (int64_t id : propose(query, params.pool))
+      if (const Eigen::VectorXd* v = pyramid(id)) score(id, *v);
+  }
+  const size_t k = std::min<size_t>(static_cast<size_t>(std::max(params.sorted, 0)), out.size());
+  std::partial_sort(out.begin(), out.begin() + static_cast<long>(k), out.end(),
+                    [](const Candidate& a, const Candidate& b) {
+                      return a.distance < b.distance || (a.distance == b.distance && a.id < b.id);
+                    });
+  return out;
+}
+
 namespace {
 
-// Brute force with the exact pyramid distance: the fallback and the ground truth.
+// Brute force with the exact pyramid distance: the kind for small collections and the ground
+// truth; it has no structure beyond the pyramids.
 class ExactIndex final : public PyramidIndex {
  public:
-  ExactIndex(int words, const PyramidOptions& p) : words_(words), pyramid_(p) {}
-  void add(int64_t id, const Eigen::VectorXd& v) override { rows_[id] = v; }
-  void remove(int64_t id) override { rows_.erase(id); }
-  std::vector<Candidate> search(const Eigen::VectorXd& q, int n) const override {
-    std::vector<Candidate> all;
-    all.reserve(rows_.size());
-    for (const auto& [id, v] : rows_) all.push_back({id, pyramidDistance(q, v, words_, pyramid_)});
-    const size_t k = std::min<size_t>(std::max(n, 0), all.size());
-    auto less = [](const Candidate& a, const Candidate& b) {
-      return a.distance < b.distance || (a.distance == b.distance && a.id < b.id);
-    };
-    std::partial_sort(all.begin(), all.begin() + static_cast<long>(k), all.end(), less);
-    all.resize(k);
-    return all;
-  }
-  int64_t size() const override { return static_cast<int64_t>(rows_.size()); }
-  std::string name() const override { return "exact"; }
+  using PyramidIndex::PyramidIndex;
+  IndexKind kind() const override { return IndexKind::kExact; }
   void save(const std::string&, const std::string&) const override {}
 
- private:
-  int words_;
-  PyramidOptions pyramid_;
-  std::map<int64_t, Eigen::VectorXd> rows_;
+ protected:
+  std::vector<int64_t> propose(const Eigen::VectorXd&, int) const override { return {}; }
+  void addPoints(int64_t, const Eigen::VectorXd&) override {}
+  void removePoints(int64_t) override {}
 };
 
 }  // namespace

@@ -1,9 +1,9 @@
 // Candidate search over pyramid vectors (every FLANN call is in flann_index.cpp).
 //
-// One small interface (as FAISS's): add, remove, search, save, load; a brute-force
-// implementation that is both the fallback for small collections and the ground truth the
-// approximate ones are measured against. The index only proposes candidates: the caller
-// re-ranks them with the exact flip-aware pyramid distance (SPEC §4).
+// One small interface (as FAISS's): add, remove, search, save, load. The index holds the
+// pyramids and ranks by the exact flip-aware pyramid distance (SPEC §4); brute force is one
+// kind, both the one used for small collections and the ground truth the approximate kinds
+// (FLANN trees, which only propose candidates to re-rank) are measured against.
 //
 // The ISPM distance takes, at each level, the smaller of the two orientations of φ_2. An
 // index over plain vectors cannot express that minimum, so each shape enters twice: as it
@@ -14,6 +14,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -44,26 +45,67 @@ const char* indexKindName(IndexKind kind);
 
 struct Candidate {
   int64_t id;
-  double distance;  // the index's distance (not the exact pyramid distance)
+  double distance;  // the exact pyramid distance (SPEC §4)
 };
 
-// The vector each shape enters the index as, in the chosen orientation: per-level weights
-// of the combination applied (so the metric adds up like the combined distance).
+struct SearchParams {
+  int sorted = 10;      // the nearest this many come first, in order (ties by id)
+  int pool = 200;       // an approximate kind proposes this many shapes, re-ranked exactly
+  int64_t exclude = 0;  // a shape left out (the query's own id); 0 = none
+  bool exact = false;   // score every shape, whatever the kind
+};
+
+// The vector each shape enters an approximate index as, in the chosen orientation: per-level
+// weights of the combination applied (so the metric adds up like the combined distance).
 Eigen::VectorXf indexVector(const Eigen::VectorXd& pyramid, int words, const PyramidOptions& p,
                             bool flipped);
 
+// The index owns the collection's pyramids and ranks them: every kind answers with exact
+// distances, the approximate ones over the candidates their structure proposes.
 class PyramidIndex {
  public:
+  PyramidIndex(int words, const PyramidOptions& pyramid) : words_(words), pyramid_(pyramid) {}
   virtual ~PyramidIndex() = default;
-  virtual void add(int64_t id, const Eigen::VectorXd& pyramid) = 0;
-  virtual void remove(int64_t id) = 0;
-  // Up to n distinct shape ids, nearest first.
-  virtual std::vector<Candidate> search(const Eigen::VectorXd& pyramid, int n) const = 0;
-  virtual int64_t size() const = 0;  // shapes (not points)
-  virtual std::string name() const = 0;
+  virtual IndexKind kind() const = 0;
+  const char* name() const { return indexKindName(kind()); }
+
+  // Adds a shape's pyramid, or replaces the one it has.
+  void add(int64_t id, const Eigen::VectorXd& pyramid);
+  void remove(int64_t id);
+  int64_t size() const { return static_cast<int64_t>(pyramids_.size()); }
+  // A shape's pyramid, nullptr when the index does not hold it.
+  const Eigen::VectorXd* pyramid(int64_t id) const;
+  // Every pyramid, by id.
+  const std::map<int64_t, Eigen::VectorXd>& pyramids() const { return pyramids_; }
+  int words() const { return words_; }
+  const PyramidOptions& pyramidOptions() const { return pyramid_; }
+
+  // The shapes scored against `query` by the exact flip-aware pyramid distance, `exclude`
+  // left out; the nearest params.sorted first, in order (ties by id), the rest after them in
+  // no particular order. An exact search (the exact kind, params.exact, or no more shapes than
+  // params.pool) scores every shape; an approximate kind scores the params.pool shapes its
+  // structure proposes. Throws Error(kInvalidArgument) for a query that does not fit the
+  // layout.
+  std::vector<Candidate> search(const Eigen::VectorXd& query, const SearchParams& params) const;
+
   // Writes the index structure atomically to `path` with a header naming `tag` (the
   // database state it was built from). Brute force writes nothing.
   virtual void save(const std::string& path, const std::string& tag) const = 0;
+
+ protected:
+  // Approximate kinds: up to n distinct shape ids near `query` by the structure's own
+  // distance. Never called for the exact kind.
+  virtual std::vector<int64_t> propose(const Eigen::VectorXd& query, int n) const = 0;
+  // The structure's part of add and remove (after the pyramid is stored, before it goes).
+  virtual void addPoints(int64_t id, const Eigen::VectorXd& pyramid) = 0;
+  virtual void removePoints(int64_t id) = 0;
+  // Stores a pyramid without touching the structure (a build fills both at once).
+  void keep(int64_t id, const Eigen::VectorXd& pyramid) { pyramids_[id] = pyramid; }
+
+ private:
+  int words_;
+  PyramidOptions pyramid_;
+  std::map<int64_t, Eigen::VectorXd> pyramids_;
 };
 
 // Builds an index over (id, pyramid) pairs.

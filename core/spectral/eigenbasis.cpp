@@ -244,4 +244,19 @@ Eigenbasis computeEigenbasis(const Mesh& mesh, const EigenOptions& options,
   return computeEigenbasis(cotanStiffness(mesh), lumpedMass(mesh, options.mass), options, cancel);
 }
 
+double firstNonZeroEigenvalue(const Eigenbasis& basis) {
+  const double top = basis.values[basis.size() - 1];
+  for (int l = 0; l < basis.size(); ++l)
+    if (basis.values[l] > 1e-8 * top) return basis.values[l];
+  throw Error(ErrorCode::kNumericalFailure,
+              "every computed eigenvalue is zero: compute more eigenpairs (k)");
+}
+
+Eigen::VectorXd secondEigenvector(const Eigenbasis& basis) {
+  const double first = firstNonZeroEigenvalue(basis);
+  for (int l = 0; l < basis.size(); ++l)
+    if (basis.values[l] == first) return basis.vectors.col(l);
+  return basis.vectors.col(std::min(1, basis.size() - 1));
+}
+
 }  // namespace shape

@@ -64,6 +64,15 @@ struct Eigenbasis {
 Eigenbasis computeEigenbasis(const Mesh& mesh, const EigenOptions& options = {},
                              const Cancellation& cancel = {});
 
+// The smallest non-zero eigenvalue (the first one above 1e-8 λ_k): λ_2 on a connected mesh,
+// the first non-constant one on a mesh of several components. Throws
+// Error(kNumericalFailure) when every computed eigenvalue is zero.
+double firstNonZeroEigenvalue(const Eigenbasis& basis);
+
+// φ_2: the eigenvector of firstNonZeroEigenvalue() (after every constant one on a mesh of
+// several components), which orders the vertices for the intrinsic spatial pyramid.
+Eigen::VectorXd secondEigenvector(const Eigenbasis& basis);
+
 // The same from assembled operators (C #V by #V, M as its #V diagonal).
 Eigenbasis computeEigenbasis(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& M,
                              const EigenOptions& options = {}, const Cancellation& cancel = {});

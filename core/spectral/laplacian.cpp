@@ -3,6 +3,8 @@
 #include <Eigen/Geometry>
 #include <vector>
 
+#include "util/enum_names.h"
+
 namespace shape {
 
 Eigen::SparseMatrix<double> cotanStiffness(const Mesh& mesh) {
@@ -60,5 +62,13 @@ Eigen::VectorXd lumpedMass(const Mesh& mesh, MassType type) {
   }
   return m;
 }
+
+namespace {
+constexpr EnumName<MassType> kMassNames[] = {{MassType::kBarycentric, "barycentric"},
+                                             {MassType::kMixedVoronoi, "voronoi"}};
+}  // namespace
+
+MassType parseMassType(const std::string& name) { return parseEnum(kMassNames, name, "mass"); }
+const char* massTypeName(MassType type) { return enumName(kMassNames, type); }
 
 }  // namespace shape

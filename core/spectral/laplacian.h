@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
+#include <string>
 
 #include "mesh/mesh.h"
 
@@ -21,5 +22,9 @@ Eigen::SparseMatrix<double> cotanStiffness(const Mesh& mesh);
 
 // Diagonal of the lumped mass matrix (#V); its sum is the mesh's total area.
 Eigen::VectorXd lumpedMass(const Mesh& mesh, MassType type = MassType::kBarycentric);
+
+// "barycentric", "voronoi".
+MassType parseMassType(const std::string& name);
+const char* massTypeName(MassType type);
 
 }  // namespace shape

@@ -25,6 +25,7 @@
 
 #include "bof/pyramid.h"
 #include "bof/vocabulary.h"
+#include "retrieval/features.h"
 #include "util/hash.h"
 
 namespace shape {
@@ -46,16 +47,6 @@ struct ShapeRecord {
   std::string mesh;          // the file; filled only when asked for
   std::string created_at;    // UTC ISO 8601
   int eigenpairs = 0;
-  double max_residual = 0;
-};
-
-// What ingest computed for a shape: everything later histograms need.
-struct ShapeFeatures {
-  Eigen::VectorXd eigenvalues;
-  Eigen::VectorXd phi2;        // #V
-  Eigen::VectorXd mass;        // #V
-  Eigen::MatrixXd descriptor;  // #V by d
-  Eigen::MatrixXd vectors;     // #V by k; empty unless spectra are kept whole
   double max_residual = 0;
 };
 

@@ -11,7 +11,6 @@ const char* errorCodeName(ErrorCode code) {
     case ErrorCode::kNumericalFailure: return "numerical_failure";
     case ErrorCode::kIo: return "io";
     case ErrorCode::kResourceExhausted: return "resource_exhausted";
-    case ErrorCode::kAlreadyExists: return "already_exists";
     case ErrorCode::kFailedPrecondition: return "failed_precondition";
     case ErrorCode::kCancelled: return "cancelled";
     case ErrorCode::kUnavailable: return "unavailable";

@@ -21,7 +21,6 @@ enum class ErrorCode {
   kNumericalFailure,   // a solver did not converge or produced an unusable result
   kIo,                 // reading or writing a file or database failed
   kResourceExhausted,  // a request or input is larger than the configured limit
-  kAlreadyExists,      // a unique item (e.g. identical mesh content) is already stored
   kFailedPrecondition, // the state does not allow it yet (e.g. training an empty collection)
   kCancelled,          // the caller cancelled or its deadline passed; nothing was changed
   kUnavailable,        // the service is shutting down and takes no new work

@@ -1,0 +1,77 @@
+#include "bof/fused_pyramid.h"
+
+#include <algorithm>
+
+#include "util/parallel.h"
+
+namespace shape {
+namespace {
+
+// Each channel's own pyramid (unweighted) from a fused vocabulary's codes.
+std::vector<Eigen::VectorXd> channelPyramids(const Eigen::MatrixXd& codes,
+                                             const Eigen::VectorXd& phi2,
+                                             const Eigen::VectorXd* weights,
+                                             const Vocabulary& vocabulary, int levels) {
+  std::vector<Eigen::VectorXd> out;
+  int r0 = 0;
+  for (const VocabularyChannel& ch : vocabulary.channels) {
+    out.push_back(buildPyramid(codes.middleCols(r0, ch.words), phi2, levels, weights));
+    r0 += ch.words;
+  }
+  return out;
+}
+
+}  // namespace
+
+Eigen::VectorXd fusedPyramid(const Eigen::MatrixXd& descriptor, const Eigen::VectorXd& phi2,
+                             const Eigen::VectorXd* weights, const Vocabulary& vocabulary,
+                             Coding coding, int levels) {
+  const Eigen::MatrixXd codes = encode(descriptor, vocabulary, coding);
+  if (vocabulary.channels.size() < 2) return buildPyramid(codes, phi2, levels, weights);
+  const int words = vocabulary.size(), partitions = (1 << (levels + 1)) - 1;
+  const std::vector<Eigen::VectorXd> parts =
+      channelPyramids(codes, phi2, weights, vocabulary, levels);
+  Eigen::VectorXd out(static_cast<Eigen::Index>(words) * partitions);
+  int r0 = 0;
+  for (size_t c = 0; c < parts.size(); ++c) {
+    const VocabularyChannel& ch = vocabulary.channels[c];
+    for (int q = 0; q < partitions; ++q)
+      out.segment(static_cast<Eigen::Index>(q) * words + r0, ch.words) =
+          ch.weight * parts[c].segment(static_cast<Eigen::Index>(q) * ch.words, ch.words);
+    r0 += ch.words;
+  }
+  return out;
+}
+
+void calibrateChannelWeights(Vocabulary& v, const std::vector<PyramidInput>& shapes,
+                             Coding coding, const PyramidOptions& pyramid,
+                             const Cancellation& cancel) {
+  if (v.channels.size() < 2) return;
+  constexpr size_t kCalibrationShapes = 200;
+  const size_t S = std::min(shapes.size(), kCalibrationShapes);
+  const int C = static_cast<int>(v.channels.size());
+  std::vector<std::vector<Eigen::VectorXd>> pyr(C, std::vector<Eigen::VectorXd>(S));
+  ParallelErrors errors;  // a malformed shape (φ_2 of the wrong size), an allocation, a cancel
+#pragma omp parallel for schedule(dynamic, 4)
+  for (int i = 0; i < static_cast<int>(S); ++i) {
+    errors.run([&] {
+      cancel.check("training the vocabulary");
+      const PyramidInput& t = shapes[i];
+      std::vector<Eigen::VectorXd> parts =
+          channelPyramids(encode(*t.descriptor, v, coding), *t.phi2, t.weights, v, pyramid.levels);
+      for (int c = 0; c < C; ++c) pyr[c][i] = std::move(parts[c]);
+    });
+  }
+  errors.rethrow();
+  std::vector<double> mean(C, 0.0);
+  for (int c = 0; c < C; ++c) {
+    const Eigen::MatrixXd D = distanceMatrix(pyr[c], v.channels[c].words, pyramid, cancel);
+    mean[c] = S > 1 ? D.sum() / (static_cast<double>(S) * (S - 1)) : 0.0;
+  }
+  double overall = 0;
+  for (double m : mean) overall += m / C;
+  for (int c = 0; c < C; ++c)
+    v.channels[c].weight = mean[c] > 0 && overall > 0 ? overall / mean[c] : 1.0;
+}
+
+}  // namespace shape

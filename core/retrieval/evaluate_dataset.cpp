@@ -1,0 +1,117 @@
+#include "retrieval/evaluate_dataset.h"
+
+#include <atomic>
+#include <mutex>
+#include <new>
+
+#include "bof/pyramid.h"
+#include "retrieval/features.h"
+#include "retrieval/query_expansion.h"
+#include "retrieval/training.h"
+#include "util/error.h"
+#include "util/file.h"
+#include "util/hash.h"
+#include "util/parallel.h"
+#include "util/timer.h"
+
+namespace shape {
+
+EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions& options,
+                                 const SpectrumCache& cache, const ProgressFn& progress,
+                                 const Cancellation& cancel) {
+  const int N = static_cast<int>(dataset.items.size());
+  EvaluationResult res;
+  res.shapes = N;
+  Stopwatch watch;
+
+  std::vector<Eigenbasis> bases(N);
+  std::vector<std::string> errors(N), hashes(N);
+  std::vector<ErrorCode> codes(N, ErrorCode::kInvalidMesh);
+  std::atomic<int> done{0}, hits{0};
+  std::mutex progress_mutex;
+  // A shape's own failure is kept to be reported in order below; a cancellation, an
+  // allocation failure or a throwing progress callback stops the loop.
+  ParallelErrors stop;
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int i = 0; i < N; ++i) {
+    stop.run([&] {
+      cancel.check("the evaluation");
+      try {
+        const std::string bytes = readFileBytes(dataset.items[i].path, "mesh file");
+        bool hit = false;
+        hashes[i] = contentHash(bytes);
+        bases[i] = cachedShapeSpectrum(bytes, dataset.items[i].path, options, cache, &hit, cancel);
+        if (hit) ++hits;
+      } catch (const Error& e) {
+        if (e.code() == ErrorCode::kCancelled) throw;
+        errors[i] = e.what();
+        codes[i] = e.code();
+      } catch (const std::bad_alloc&) {
+        throw;
+      } catch (const std::exception& e) {
+        errors[i] = dataset.items[i].path + ": " + e.what();
+      }
+      const int d = ++done;
+      if (progress) {
+        std::lock_guard<std::mutex> lock(progress_mutex);
+        progress("spectra", d, N);
+      }
+    });
+  }
+  stop.rethrow();
+  for (int i = 0; i < N; ++i)
+    if (!errors[i].empty()) throw Error(codes[i], errors[i]);
+  res.cache_hits = hits;
+  res.seconds["spectra"] = watch.lap();
+
+  // Features from each basis; the eigenvectors are let go as soon as they are used.
+  std::vector<ShapeFeatures> features(N);
+#pragma omp parallel for schedule(dynamic, 4)
+  for (int i = 0; i < N; ++i) {
+    stop.run([&] {
+      cancel.check("the evaluation");
+      features[i] = computeShapeFeatures(bases[i], options, false, cancel);
+      bases[i] = Eigenbasis();
+    });
+  }
+  stop.rethrow();
+  res.seconds["descriptors"] = watch.lap();
+  if (progress) progress("descriptors", N, N);
+
+  std::vector<TrainingShape> training(N);
+  for (int i = 0; i < N; ++i) training[i] = trainingShape(features[i], hashes[i]);
+  res.vocabulary = trainInHashOrder(training, options, cancel);
+  res.vocabulary.descriptor = describeOptions(options);
+  res.seconds["vocabulary"] = watch.lap();
+  if (progress) progress("vocabulary", 1, 1);
+
+  std::vector<Eigen::VectorXd> pyramids(N);
+#pragma omp parallel for schedule(dynamic, 4)
+  for (int i = 0; i < N; ++i) {
+    stop.run([&] {
+      cancel.check("the evaluation");
+      pyramids[i] = shapePyramid(features[i], res.vocabulary, options.coding,
+                                 options.pyramid.levels, options.area_weighted);
+    });
+  }
+  stop.rethrow();
+  res.seconds["histograms"] = watch.lap();
+  if (progress) progress("histograms", N, N);
+
+  res.distances =
+      expandQueries(distanceMatrix(pyramids, res.vocabulary.size(), options.pyramid, cancel),
+                    options.query_expansion, cancel);
+  res.seconds["distances"] = watch.lap();
+  cancel.check("the evaluation");
+
+  std::vector<int> labels(N);
+  for (int i = 0; i < N; ++i) labels[i] = dataset.items[i].label;
+  res.report = evaluateRetrieval(res.distances, labels, dataset.classes);
+  res.seconds["measures"] = watch.lap();
+  double total = 0;
+  for (const auto& [stage, s] : res.seconds) total += s;
+  res.seconds["total"] = total;
+  return res;
+}
+
+}  // namespace shape

@@ -1,0 +1,72 @@
+#include "retrieval/features.h"
+
+#include "bof/fused_pyramid.h"
+#include "util/error.h"
+
+namespace shape {
+
+Eigenbasis computeShapeSpectrum(const Mesh& mesh, const RetrievalOptions& options,
+                                const Cancellation& cancel) {
+  return computeEigenbasis(mesh, eigenOptionsFor(options, mesh.numVertices()), cancel);
+}
+
+Eigenbasis cachedShapeSpectrum(const std::string& bytes, const std::string& path,
+                               const RetrievalOptions& options, const SpectrumCache& cache,
+                               bool* cache_hit, const Cancellation& cancel) {
+  EigenOptions keyed = options.eigen;
+  keyed.k = options.eigen.k * 1000003 + static_cast<int>(options.k_fraction * 1e6);
+  const std::string key = SpectrumCache::key(bytes, options.prepare, keyed);
+  if (auto cached = cache.load(key)) {
+    if (cache_hit) *cache_hit = true;
+    return *cached;
+  }
+  if (cache_hit) *cache_hit = false;
+  try {
+    const PreparedMesh pm = loadMeshFromBytes(bytes, formatFromPath(path), options.prepare);
+    Eigenbasis b = computeShapeSpectrum(pm.mesh, options, cancel);
+    cache.store(key, b);
+    return b;
+  } catch (const Error& e) {
+    if (e.code() == ErrorCode::kCancelled) throw;
+    throw Error(e.code(), path + ": " + e.what());
+  }
+}
+
+Eigen::MatrixXd pointDescriptor(const Eigenbasis& basis, const RetrievalOptions& options,
+                                const Cancellation& cancel) {
+  if (options.use_fsg) return fsgDescriptor(basis, options.fsg, cancel);
+  if (options.fused.empty()) return computeDescriptor(basis, options.descriptor);
+  std::vector<Eigen::MatrixXd> parts;
+  Eigen::Index width = 0;
+  for (const DescriptorOptions& d : channelOptions(options)) {
+    parts.push_back(computeDescriptor(basis, d));
+    width += parts.back().cols();
+  }
+  Eigen::MatrixXd all(parts[0].rows(), width);
+  Eigen::Index c0 = 0;
+  for (const auto& p : parts) {
+    all.middleCols(c0, p.cols()) = p;
+    c0 += p.cols();
+  }
+  return all;
+}
+
+ShapeFeatures computeShapeFeatures(const Eigenbasis& basis, const RetrievalOptions& options,
+                                   bool keep_vectors, const Cancellation& cancel) {
+  ShapeFeatures f;
+  f.descriptor = pointDescriptor(basis, options, cancel);
+  f.eigenvalues = basis.values;
+  f.phi2 = secondEigenvector(basis);
+  f.mass = basis.mass;
+  f.max_residual = basis.max_residual;
+  if (keep_vectors) f.vectors = basis.vectors;
+  return f;
+}
+
+Eigen::VectorXd shapePyramid(const ShapeFeatures& f, const Vocabulary& vocabulary, Coding coding,
+                             int levels, bool area_weighted) {
+  return fusedPyramid(f.descriptor, f.phi2, area_weighted ? &f.mass : nullptr, vocabulary, coding,
+                      levels);
+}
+
+}  // namespace shape

@@ -1,0 +1,52 @@
+// From a mesh to what its histograms are made of, the one path that the service's ingest and
+// query, and the data-set evaluation, all take: mesh → spectrum → features → pyramid.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+
+#include "bof/vocabulary.h"
+#include "mesh/mesh.h"
+#include "retrieval/options.h"
+#include "retrieval/spectrum_cache.h"
+#include "spectral/eigenbasis.h"
+#include "util/cancel.h"
+
+namespace shape {
+
+// What a shape's histograms need, under any vocabulary: stored by the collection at ingest.
+struct ShapeFeatures {
+  Eigen::VectorXd eigenvalues;
+  Eigen::VectorXd phi2;        // #V: orders the vertices for the pyramid's partitions
+  Eigen::VectorXd mass;        // #V lumped mass (area weighting)
+  Eigen::MatrixXd descriptor;  // #V by d: the channels side by side
+  Eigen::MatrixXd vectors;     // #V by k; empty unless the whole spectrum is kept
+  double max_residual = 0;
+};
+
+// The eigenbasis the options ask for on an already prepared (repaired, unit-area) mesh:
+// k capped by the vertex count (eigenOptionsFor). Throws what computeEigenbasis throws.
+Eigenbasis computeShapeSpectrum(const Mesh& mesh, const RetrievalOptions& options,
+                                const Cancellation& cancel = {});
+
+// computeShapeSpectrum of a mesh file's bytes, from the cache when there. `path` names the
+// file in messages (every Error but kCancelled gets it as a prefix).
+Eigenbasis cachedShapeSpectrum(const std::string& bytes, const std::string& path,
+                               const RetrievalOptions& options, const SpectrumCache& cache,
+                               bool* cache_hit = nullptr, const Cancellation& cancel = {});
+
+// The point signature the options name (#V by d), fused channels side by side; the FSG
+// descriptor with use_fsg. `cancel` reaches the FSG descriptor (the others take milliseconds).
+Eigen::MatrixXd pointDescriptor(const Eigenbasis& basis, const RetrievalOptions& options,
+                                const Cancellation& cancel = {});
+
+// A shape's features from its eigenbasis: the point descriptor, φ_2, the masses and the
+// eigenvalues (the eigenvectors too when keep_vectors).
+ShapeFeatures computeShapeFeatures(const Eigenbasis& basis, const RetrievalOptions& options,
+                                   bool keep_vectors = false, const Cancellation& cancel = {});
+
+// The pyramid vector of a shape's features under a vocabulary (fusedPyramid).
+Eigen::VectorXd shapePyramid(const ShapeFeatures& features, const Vocabulary& vocabulary,
+                             Coding coding, int levels, bool area_weighted);
+
+}  // namespace shape

@@ -1,0 +1,110 @@
+#include "retrieval/options.h"
+
+#include <algorithm>
+#include <sstream>
+
+#include "util/error.h"
+
+namespace shape {
+
+std::string describeOptions(const RetrievalOptions& o) {
+  std::ostringstream s;
+  s << "faces=" << o.prepare.target_faces << " k=" << o.eigen.k << " k_fraction=" << o.k_fraction
+    << " mass=" << massTypeName(o.eigen.mass) << " descriptor=" << descriptorChannelsName(o);
+  const std::vector<DescriptorOptions> channels = channelOptions(o);
+  auto uses = [&](DescriptorType t) {
+    return std::any_of(channels.begin(), channels.end(),
+                       [t](const DescriptorOptions& d) { return d.type == t; });
+  };
+  if (uses(DescriptorType::kSgws))
+    s << " R=" << o.descriptor.sgws.resolution
+      << " scales=" << sgwsScalesName(o.descriptor.sgws.scales)
+      << " dedup=" << o.descriptor.sgws.drop_duplicates;
+  if (o.use_fsg) {
+    s << " scales=";
+    for (size_t i = 0; i < o.fsg.scales.size(); ++i) s << (i ? "," : "") << o.fsg.scales[i];
+    s << " samples=" << o.fsg.samples << " eigenvalues=" << o.fsg.eigenvalues
+      << " hks_times=" << o.fsg.hks.num_times;
+  }
+  s << " vocab=" << o.vocabulary.size << " normalize=" << o.vocabulary.normalize_rows
+    << " seed=" << o.vocabulary.seed << " coding=" << codingName(o.coding)
+    << " levels=" << o.pyramid.levels << " combine=" << combineName(o.pyramid.combine)
+    << " distance=" << histogramDistanceName(o.pyramid.distance)
+    << " area_weighted=" << o.area_weighted;
+  return s.str();
+}
+
+std::string describeAllOptions(const RetrievalOptions& o) {
+  return describeOptions(o) + " query_expansion=" + std::to_string(o.query_expansion);
+}
+
+std::string describeFeatureOptions(const RetrievalOptions& o) {
+  const std::string all = describeOptions(o);
+  return all.substr(0, all.find(" vocab="));
+}
+
+EigenOptions eigenOptionsFor(const RetrievalOptions& options, int vertices) {
+  EigenOptions e = options.eigen;
+  if (options.k_fraction > 0)
+    e.k = std::min(e.k, std::max(8, static_cast<int>(options.k_fraction * vertices)));
+  return e;
+}
+
+std::vector<DescriptorOptions> channelOptions(const RetrievalOptions& options) {
+  if (options.use_fsg) return {};
+  std::vector<DescriptorOptions> out{options.descriptor};
+  for (DescriptorType t : options.fused) {
+    out.push_back(options.descriptor);
+    out.back().type = t;
+  }
+  return out;
+}
+
+std::string descriptorChannelsName(const RetrievalOptions& options) {
+  if (options.use_fsg) return "fsg";
+  std::string name;
+  for (const DescriptorOptions& d : channelOptions(options))
+    name += (name.empty() ? "" : "+") + std::string(descriptorTypeName(d.type));
+  return name;
+}
+
+void setDescriptorChannels(RetrievalOptions& options, const std::string& names) {
+  std::vector<std::string> parts;
+  for (size_t start = 0;;) {
+    const size_t plus = names.find('+', start);
+    parts.push_back(names.substr(start, plus - start));
+    if (plus == std::string::npos) break;
+    start = plus + 1;
+  }
+  if (std::find(parts.begin(), parts.end(), "fsg") != parts.end()) {
+    if (parts.size() > 1)
+      throw Error(ErrorCode::kInvalidArgument, "fsg cannot be fused with other descriptors");
+    options.use_fsg = true;
+    options.fused.clear();
+    return;
+  }
+  std::vector<DescriptorType> types;
+  for (const std::string& part : parts) {
+    DescriptorType t;
+    try {
+      t = parseDescriptorType(part);
+    } catch (const Error&) {
+      throw Error(ErrorCode::kInvalidArgument,
+                  "unknown descriptor '" + part + "' (use sgws, hks, wks, sihks or fsg)");
+    }
+    if (std::find(types.begin(), types.end(), t) != types.end())
+      throw Error(ErrorCode::kInvalidArgument, "descriptor '" + names + "' names one twice");
+    types.push_back(t);
+  }
+  options.use_fsg = false;
+  options.descriptor.type = types[0];
+  options.fused.assign(types.begin() + 1, types.end());
+}
+
+std::vector<int> channelDimensions(const RetrievalOptions& options) {
+  std::vector<int> dims;
+  for (const DescriptorOptions& d : channelOptions(options)) dims.push_back(descriptorDimension(d));
+  return dims;
+}
+
+}  // namespace shape

@@ -1,0 +1,76 @@
+// Every parameter of the retrieval method, with the defaults a user gets, and the one-line
+// descriptions stored with a database and its vocabularies.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "bof/pyramid.h"
+#include "bof/vocabulary.h"
+#include "descriptors/descriptor.h"
+#include "fsg/fsg_descriptor.h"
+#include "mesh/prepare_mesh.h"
+#include "spectral/eigenbasis.h"
+
+namespace shape {
+
+struct RetrievalOptions {
+  PrepareOptions prepare;          // decimation (0 = keep) and area normalisation
+  EigenOptions eigen;              // k = 150 eigenpairs
+  // The point-signature channels: descriptor.type, then the fused ones (late fusion: each
+  // gets its own vocabulary and histograms, weighted so that every channel contributes the
+  // same mean distance; a shape's vector holds them side by side in every partition).
+  // Default SGWS fused with SIHKS.
+  DescriptorOptions descriptor;
+  std::vector<DescriptorType> fused = {DescriptorType::kSihks};
+  // Instead of the spectral channels: the feature structural graph descriptor alone
+  // (core/fsg/), with these options.
+  bool use_fsg = false;
+  FsgOptions fsg;
+  VocabularyOptions vocabulary;    // 64 words per channel
+  Coding coding = Coding::kSoft;   // kernel codebook
+  PyramidOptions pyramid;          // levels, level combination, per-level metric
+  bool area_weighted = false;      // weight each vertex's code by its lumped mass
+  // Query expansion: rank by the mean of the query's distances and those of its m nearest
+  // shapes, (d(q, x) + Σ_i d(n_i, x)) / (m + 1); 0 = plain distances. Not in the paper
+  // (docs/design.md). A query-time option, so it is not part of describeOptions().
+  int query_expansion = 1;
+  // Cap on k as a fraction of a shape's vertex count (0 = no cap): on coarse meshes the
+  // upper spectrum is discretisation, not shape (docs/design.md).
+  double k_fraction = 0.12;
+  RetrievalOptions() {
+    descriptor.sgws.resolution = 3;
+    vocabulary.size = 64;
+    pyramid.levels = 1;
+    pyramid.combine = Combine::kSum;
+    pyramid.distance = HistogramDistance::kChi2;
+  }
+};
+
+// A one-line description of the options that change a histogram (stored with vocabularies).
+std::string describeOptions(const RetrievalOptions& options);
+
+// describeOptions and the query-time options (query expansion): what a ranking depends on.
+std::string describeAllOptions(const RetrievalOptions& options);
+
+// The part of describeOptions that shapes a spectrum and a point descriptor (everything
+// before the vocabulary): a database holds features of one such kind only.
+std::string describeFeatureOptions(const RetrievalOptions& options);
+
+// The eigen options used for a mesh of n vertices (k capped by k_fraction).
+EigenOptions eigenOptionsFor(const RetrievalOptions& options, int vertices);
+
+// One DescriptorOptions per spectral channel: descriptor, then a copy for each fused type
+// ({} with use_fsg).
+std::vector<DescriptorOptions> channelOptions(const RetrievalOptions& options);
+
+// "sgws", "sgws+sihks" or "fsg": the channels by name.
+std::string descriptorChannelsName(const RetrievalOptions& options);
+// Parses that form into descriptor.type, fused and use_fsg; throws Error(kInvalidArgument)
+// for an unknown name, a repeated one, or fsg fused with anything.
+void setDescriptorChannels(RetrievalOptions& options, const std::string& names);
+
+// Columns of each descriptor channel ({} for FSG, whose width varies).
+std::vector<int> channelDimensions(const RetrievalOptions& options);
+
+}  // namespace shape
