@@ -124,11 +124,10 @@ void Collection::saveIndex() {
   if (index_) index_->save(index_path_, indexTag(active_ ? active_->id : 0, entries_.size()));
 }
 
-ReadLimits Collection::readLimits() const {
-  ReadLimits limits;
+ShapeLimits Collection::limits() const {
+  ShapeLimits limits;
+  limits.max_mesh_bytes = options_.max_mesh_bytes;
   limits.max_vertices = options_.max_vertices;
-  // A closed mesh has about twice as many faces as vertices; polygons split into more.
-  limits.max_faces = 8ll * options_.max_vertices;
   return limits;
 }
 
@@ -137,30 +136,12 @@ void Collection::checkWritable() const {
     throw Error(ErrorCode::kUnavailable, "the server is shutting down and takes no new writes");
 }
 
-ShapeFeatures Collection::computeFeatures(const std::string& bytes, const std::string& format_in,
+ShapeFeatures Collection::computeFeatures(const std::string& bytes, const std::string& format,
                                           const std::string& name, PreparedMesh* prepared,
                                           std::map<std::string, double>* seconds,
                                           const Cancellation& cancel) const {
-  if (bytes.empty()) throw Error(ErrorCode::kInvalidMesh, "the mesh is empty (no bytes sent)");
-  if (static_cast<int64_t>(bytes.size()) > options_.max_mesh_bytes)
-    throw Error(ErrorCode::kResourceExhausted,
-                "the mesh is " + std::to_string(bytes.size()) + " bytes, above the limit of " +
-                    std::to_string(options_.max_mesh_bytes) + " (server flag --max-mesh-mb)");
-  std::string format = format_in.empty() ? formatFromPath(name) : format_in;
   Stopwatch watch;
-  ReadLimits limits = readLimits();
-  PreparedMesh pm = loadMeshFromBytes(bytes, format, options_.pipeline.prepare, limits);
-  if (pm.mesh.numVertices() > options_.max_vertices)
-    throw Error(ErrorCode::kResourceExhausted,
-                "the mesh has " + std::to_string(pm.mesh.numVertices()) +
-                    " vertices, above the limit of " + std::to_string(options_.max_vertices) +
-                    " (server flag --max-vertices; or simplify it first)");
-  // A spectrum, φ₂ partitions and point signatures need more than a single flat piece.
-  if (pm.mesh.numVertices() < kMinVertices)
-    throw Error(ErrorCode::kInvalidMesh,
-                "the mesh has " + std::to_string(pm.mesh.numVertices()) +
-                    " vertices after repair; a shape needs at least " +
-                    std::to_string(kMinVertices) + " (e.g. a tetrahedron)");
+  PreparedMesh pm = readShapeMesh(bytes, format, name, options_.pipeline, limits());
   if (seconds) (*seconds)["read"] = watch.lap();
   cancel.check("reading the mesh");
   const Eigenbasis basis = computeShapeSpectrum(pm.mesh, options_.pipeline, cancel);
@@ -479,8 +460,7 @@ FsgShape Collection::fsgOf(int64_t id, const FsgOptions& options, int eigenpairs
     throw Error(ErrorCode::kInvalidArgument, "eigenpairs must be 3..1000");
   const ShapeRecord r = store_->getShape(id, true);
   PrepareOptions prepare;  // no decimation: vertex numbers stay those of the file
-  ReadLimits limits = readLimits();
-  PreparedMesh mesh = loadMeshFromBytes(r.mesh, r.format, prepare, limits);
+  PreparedMesh mesh = loadMeshFromBytes(r.mesh, r.format, prepare, readLimitsOf(limits()));
   cancel.check("reading the mesh");
   return fsgShape(std::move(mesh), options, eigenpairs, cancel);
 }

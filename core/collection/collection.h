@@ -103,7 +103,6 @@ struct CollectionEvaluation {
 class Collection {
  public:
   static constexpr int kMaxTopK = 10000;
-  static constexpr int kMinVertices = 4;  // fewer after repair: Error(kInvalidMesh)
   static constexpr int kMaxEvaluatedShapes = 20000;  // evaluate(): N x N doubles (3.2 GB)
 
   // Opens (or creates) the database, loads the active vocabulary's pyramids and loads the
@@ -176,8 +175,8 @@ class Collection {
   std::string indexTag(int64_t vocabulary_id, size_t shapes);
   QueryResult rank(const Eigen::VectorXd& query, int64_t exclude, int top_k, bool exact) const;
   void checkWritable() const;
-  // The reader's limits for client meshes (--max-vertices).
-  ReadLimits readLimits() const;
+  // The limits of client meshes (--max-mesh-mb, --max-vertices).
+  ShapeLimits limits() const;
 
   CollectionOptions options_;
   std::string index_path_;

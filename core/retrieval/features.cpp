@@ -5,6 +5,37 @@
 
 namespace shape {
 
+ReadLimits readLimitsOf(const ShapeLimits& limits) {
+  ReadLimits r;
+  r.max_vertices = limits.max_vertices;
+  // A closed mesh has about twice as many faces as vertices; polygons split into more.
+  r.max_faces = 8ll * limits.max_vertices;
+  return r;
+}
+
+PreparedMesh readShapeMesh(const std::string& bytes, const std::string& format,
+                           const std::string& name, const RetrievalOptions& options,
+                           const ShapeLimits& limits) {
+  if (bytes.empty()) throw Error(ErrorCode::kInvalidMesh, "the mesh is empty (no bytes sent)");
+  if (static_cast<int64_t>(bytes.size()) > limits.max_mesh_bytes)
+    throw Error(ErrorCode::kResourceExhausted,
+                "the mesh is " + std::to_string(bytes.size()) + " bytes, above the limit of " +
+                    std::to_string(limits.max_mesh_bytes) + " (server flag --max-mesh-mb)");
+  PreparedMesh pm = loadMeshFromBytes(bytes, format.empty() ? formatFromPath(name) : format,
+                                      options.prepare, readLimitsOf(limits));
+  if (pm.mesh.numVertices() > limits.max_vertices)
+    throw Error(ErrorCode::kResourceExhausted,
+                "the mesh has " + std::to_string(pm.mesh.numVertices()) +
+                    " vertices, above the limit of " + std::to_string(limits.max_vertices) +
+                    " (server flag --max-vertices; or simplify it first)");
+  if (pm.mesh.numVertices() < kMinShapeVertices)
+    throw Error(ErrorCode::kInvalidMesh,
+                "the mesh has " + std::to_string(pm.mesh.numVertices()) +
+                    " vertices after repair; a shape needs at least " +
+                    std::to_string(kMinShapeVertices) + " (e.g. a tetrahedron)");
+  return pm;
+}
+
 Eigenbasis computeShapeSpectrum(const Mesh& mesh, const RetrievalOptions& options,
                                 const Cancellation& cancel) {
   return computeEigenbasis(mesh, eigenOptionsFor(options, mesh.numVertices()), cancel);

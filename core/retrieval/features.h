@@ -1,12 +1,15 @@
 // From a mesh to what its histograms are made of, the one path that the service's ingest and
-// query, and the data-set evaluation, all take: mesh → spectrum → features → pyramid.
+// query, and the data-set evaluation, all take: mesh file → prepared mesh → spectrum →
+// features → pyramid.
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <string>
 
 #include "bof/vocabulary.h"
 #include "mesh/mesh.h"
+#include "mesh/prepare_mesh.h"
 #include "retrieval/options.h"
 #include "retrieval/spectrum_cache.h"
 #include "spectral/eigenbasis.h"
@@ -23,6 +26,27 @@ struct ShapeFeatures {
   Eigen::MatrixXd vectors;     // #V by k; empty unless the whole spectrum is kept
   double max_residual = 0;
 };
+
+// What a client's mesh may be.
+struct ShapeLimits {
+  int64_t max_mesh_bytes = 64ll << 20;  // larger files: Error(kResourceExhausted)
+  int max_vertices = 250000;            // more vertices: Error(kResourceExhausted)
+};
+
+// A spectrum, φ_2 partitions and point signatures need more than a single flat piece.
+constexpr int kMinShapeVertices = 4;
+
+// The reader's limits for a client's mesh file (faces bounded at 8 per vertex).
+ReadLimits readLimitsOf(const ShapeLimits& limits);
+
+// A client's mesh file as a shape, read within the limits and prepared as the options say:
+// the format is `format`, else the name's extension, else the content's. Throws
+// Error(kInvalidMesh) for no bytes, a broken mesh, or fewer than kMinShapeVertices after
+// repair; Error(kResourceExhausted) above the limits (before the body is parsed when a header
+// announces the counts).
+PreparedMesh readShapeMesh(const std::string& bytes, const std::string& format,
+                           const std::string& name, const RetrievalOptions& options,
+                           const ShapeLimits& limits);
 
 // The eigenbasis the options ask for on an already prepared (repaired, unit-area) mesh:
 // k capped by the vertex count (eigenOptionsFor). Throws what computeEigenbasis throws.
