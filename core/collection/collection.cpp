@@ -256,7 +256,7 @@ QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int 
   std::vector<Candidate> scored = index_->search(query, params);
   out.candidates = static_cast<int>(scored.size());
   std::vector<const Eigen::VectorXd*> pyramid(scored.size());
-  for (size_t x = 0; x < scored.size(); ++x) pyramid[x] = index_->pyramid(scored[x].id);
+  for (size_t x = 0; x < scored.size(); ++x) pyramid[x] = scored[x].pyramid;
   // Query expansion over the same candidates: with an approximate index it re-ranks the
   // query's own candidates only.
   const size_t near = std::min(static_cast<size_t>(m), scored.size());

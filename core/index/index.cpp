@@ -66,7 +66,8 @@ std::vector<Candidate> PyramidIndex::search(const Eigen::VectorXd& query,
                                             const SearchParams& params) const {
   std::vector<Candidate> out;
   auto score = [&](int64_t id, const Eigen::VectorXd& v) {
-    if (id != params.exclude) out.push_back({id, pyramidDistance(query, v, words_, pyramid_)});
+    if (id != params.exclude)
+      out.push_back({id, pyramidDistance(query, v, words_, pyramid_), &v});
   };
   if (params.exact || kind() == IndexKind::kExact || size() <= params.pool) {
     out.reserve(pyramids_.size());
