@@ -537,20 +537,12 @@ Status ShapeService::Register(grpc::ServerContext* context, const v1::RegisterRe
   return heavy(context, validate, [&](const HeavyCall& call) -> Status {
     Stopwatch w;
     const FsgShape s = collection_.fsgOf(request->id(), o, k, call.cancel());
-    const int v = s.preparedVertex(request->vertex());
-    const Eigen::MatrixXd D = registrationDistances(s.descriptor, s.basis, o, v);
-    for (int c = 0; c < D.cols(); ++c) {
+    const ShapeRegistration r = shapeRegistration(s, o, s.preparedVertex(request->vertex()), top);
+    for (const ScaleRegistration& sc : r.scales) {
       v1::ScaleDistances* out = reply->add_scales();
-      out->set_scale(o.scales[c]);
-      for (int p : s.mesh.vertex_map)  // file vertex -> prepared vertex
-        out->add_distances(p >= 0 ? D(p, c) : std::numeric_limits<double>::quiet_NaN());
-      std::vector<int> order(D.rows());
-      for (int i = 0; i < static_cast<int>(order.size()); ++i) order[i] = i;
-      const int n = std::min<int>(top, static_cast<int>(order.size()));
-      std::partial_sort(order.begin(), order.begin() + n, order.end(), [&](int a, int b) {
-        return D(a, c) < D(b, c) || (D(a, c) == D(b, c) && a < b);
-      });
-      for (int r = 0; r < n; ++r) out->add_most_similar(s.input_of[order[r]]);
+      out->set_scale(sc.scale);
+      for (double d : sc.distances) out->add_distances(d);
+      for (const VertexDistance& m : sc.most_similar) out->add_most_similar(m.vertex);
     }
     reply->set_seconds(w.lap());
     return Status::OK;
@@ -569,11 +561,10 @@ Status ShapeService::Correspond(grpc::ServerContext* context, const v1::Correspo
     Stopwatch w;
     const FsgShape a = collection_.fsgOf(request->id_a(), o, k, call.cancel());
     const FsgShape b = collection_.fsgOf(request->id_b(), o, k, call.cancel());
-    for (const PointMatch& m : correspond(a.descriptor, b.descriptor,
-                                          farthestPoints(a.mesh.mesh.V, points), call.cancel())) {
+    for (const PointMatch& m : shapeCorrespondence(a, b, points, call.cancel()).matches) {
       v1::PointMatch* out = reply->add_matches();
-      out->set_a(a.input_of[m.a]);
-      out->set_b(b.input_of[m.b]);
+      out->set_a(m.a);
+      out->set_b(m.b);
       out->set_distance(m.distance);
     }
     reply->set_seconds(w.lap());
@@ -593,21 +584,9 @@ Status ShapeService::Segment(grpc::ServerContext* context, const v1::SegmentRequ
   return heavy(context, validate, [&](const HeavyCall& call) -> Status {
     Stopwatch w;
     const FsgShape s = collection_.fsgOf(request->id(), o, k, call.cancel());
-    const Eigen::VectorXi labels = segment(s.descriptor, s.mesh.mesh.V, so, call.cancel());
-    if (labels.size() != s.mesh.mesh.numVertices())
-      throw Error(ErrorCode::kNumericalFailure,
-                  "segmentation gave " + std::to_string(labels.size()) + " labels for " +
-                      std::to_string(s.mesh.mesh.numVertices()) + " vertices");
-    std::vector<int> sizes(so.k, 0);
-    for (Eigen::Index v = 0; v < labels.size(); ++v) {
-      if (labels[v] < 0 || labels[v] >= so.k)
-        throw Error(ErrorCode::kNumericalFailure, "segmentation gave label " +
-                                                      std::to_string(labels[v]) + " outside 0.." +
-                                                      std::to_string(so.k - 1));
-      ++sizes[labels[v]];
-    }
-    for (int p : s.mesh.vertex_map) reply->add_labels(p >= 0 ? labels[p] : -1);
-    for (int n : sizes) reply->add_sizes(n);
+    const ShapeSegmentation r = shapeSegmentation(s, so, call.cancel());
+    for (int label : r.input_labels) reply->add_labels(label);
+    for (int n : r.sizes) reply->add_sizes(n);
     reply->set_seconds(w.lap());
     return Status::OK;
   });

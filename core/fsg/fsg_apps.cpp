@@ -1,6 +1,9 @@
 #include "fsg/fsg_apps.h"
 
+#include <algorithm>
 #include <limits>
+#include <numeric>
+#include <string>
 
 #include "bof/kmeans.h"
 #include "util/error.h"
@@ -98,6 +101,58 @@ Eigen::VectorXi segment(const Eigen::MatrixXd& descriptor, const Eigen::MatrixXd
   km.seed = o.seed;
   km.restarts = o.restarts;
   return kmeans(X, km, cancel).labels;
+}
+
+ShapeRegistration shapeRegistration(const FsgShape& s, const FsgOptions& options, int v, int top) {
+  ShapeRegistration r;
+  r.distances = registrationDistances(s.descriptor, s.basis, options, v);
+  const Eigen::MatrixXd& D = r.distances;
+  for (int c = 0; c < D.cols(); ++c) {
+    ScaleRegistration out;
+    out.scale = options.scales[c];
+    for (int p : s.mesh.vertex_map)  // file vertex -> prepared vertex
+      out.distances.push_back(p >= 0 ? D(p, c) : std::numeric_limits<double>::quiet_NaN());
+    std::vector<int> order(D.rows());
+    std::iota(order.begin(), order.end(), 0);
+    const int n = std::max(0, std::min<int>(top, static_cast<int>(order.size())));
+    std::partial_sort(order.begin(), order.begin() + n, order.end(), [&](int a, int b) {
+      return D(a, c) < D(b, c) || (D(a, c) == D(b, c) && a < b);
+    });
+    for (int i = 0; i < n; ++i) out.most_similar.push_back({s.input_of[order[i]], D(order[i], c)});
+    r.scales.push_back(std::move(out));
+  }
+  return r;
+}
+
+ShapeCorrespondence shapeCorrespondence(const FsgShape& a, const FsgShape& b, int points,
+                                        const Cancellation& cancel) {
+  ShapeCorrespondence r;
+  r.chosen = farthestPoints(a.mesh.mesh.V, points);
+  r.prepared = correspond(a.descriptor, b.descriptor, r.chosen, cancel);
+  for (const PointMatch& m : r.prepared)
+    r.matches.push_back({a.input_of[m.a], b.input_of[m.b], m.distance});
+  return r;
+}
+
+ShapeSegmentation shapeSegmentation(const FsgShape& s, const SegmentOptions& o,
+                                    const Cancellation& cancel) {
+  ShapeSegmentation r;
+  r.labels = segment(s.descriptor, s.mesh.mesh.V, o, cancel);
+  const Eigen::VectorXi& labels = r.labels;
+  if (labels.size() != s.mesh.mesh.numVertices())
+    throw Error(ErrorCode::kNumericalFailure,
+                "segmentation gave " + std::to_string(labels.size()) + " labels for " +
+                    std::to_string(s.mesh.mesh.numVertices()) + " vertices");
+  r.sizes.assign(o.k, 0);
+  for (Eigen::Index v = 0; v < labels.size(); ++v) {
+    if (labels[v] < 0 || labels[v] >= o.k)
+      throw Error(ErrorCode::kNumericalFailure, "segmentation gave label " +
+                                                    std::to_string(labels[v]) + " outside 0.." +
+                                                    std::to_string(o.k - 1));
+    ++r.sizes[labels[v]];
+  }
+  for (int p : s.mesh.vertex_map) r.input_labels.push_back(p >= 0 ? labels[p] : -1);
+  return r;
 }
 
 }  // namespace shape

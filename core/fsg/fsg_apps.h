@@ -66,4 +66,51 @@ struct SegmentOptions {
 Eigen::VectorXi segment(const Eigen::MatrixXd& descriptor, const Eigen::MatrixXd& positions,
                         const SegmentOptions& options = {}, const Cancellation& cancel = {});
 
+// The three uses on an FsgShape, shaped as they are reported: in the input file's vertex
+// numbering. The local commands print these and the server's Register, Correspond and
+// Segment calls copy them into their replies.
+
+struct VertexDistance {
+  int vertex = 0;       // an input vertex
+  double distance = 0;  // its descriptor distance
+};
+
+struct ScaleRegistration {
+  double scale = 0;
+  std::vector<double> distances;             // per input vertex; NaN where repair removed it
+  std::vector<VertexDistance> most_similar;  // the `top` nearest, nearest first
+};
+
+struct ShapeRegistration {
+  Eigen::MatrixXd distances;  // prepared vertex by scale (registrationDistances)
+  std::vector<ScaleRegistration> scales;
+};
+
+// The descriptor distance of every vertex to the prepared vertex `v` at each scale, with the
+// `top` most similar vertices per scale (ties: the lower prepared vertex first).
+ShapeRegistration shapeRegistration(const FsgShape& shape, const FsgOptions& options, int v,
+                                    int top);
+
+struct ShapeCorrespondence {
+  std::vector<int> chosen;           // the farthest-point samples of A (prepared vertices)
+  std::vector<PointMatch> prepared;  // their matches on B (prepared vertices)
+  std::vector<PointMatch> matches;   // the same in the input files' vertex numbering
+};
+
+// `points` farthest-point samples of A, each matched to the vertex of B with the nearest
+// descriptor. Throws Error(kCancelled) once `cancel` fires.
+ShapeCorrespondence shapeCorrespondence(const FsgShape& a, const FsgShape& b, int points,
+                                        const Cancellation& cancel = {});
+
+struct ShapeSegmentation {
+  Eigen::VectorXi labels;         // per prepared vertex, 0..k-1
+  std::vector<int> input_labels;  // per input vertex; -1 where repair removed it
+  std::vector<int> sizes;         // prepared vertices per segment
+};
+
+// k-means segments of the shape (segment()). Throws Error(kNumericalFailure) when the
+// labels do not cover the vertices with 0..k-1, Error(kCancelled) once `cancel` fires.
+ShapeSegmentation shapeSegmentation(const FsgShape& shape, const SegmentOptions& options,
+                                    const Cancellation& cancel = {});
+
 }  // namespace shape
