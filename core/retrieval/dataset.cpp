@@ -83,6 +83,15 @@ std::vector<std::pair<std::string, std::string>> readClaFile(const std::string& 
   return out;
 }
 
+std::string folderLabelFile(const std::string& folder) {
+  const fs::path tsv = fs::path(folder) / "labels.tsv";
+  if (fs::exists(tsv)) return tsv.string();
+  std::string cla;
+  for (const auto& e : fs::directory_iterator(folder))
+    if (e.path().extension() == ".cla") cla = e.path().string();
+  return cla;
+}
+
 Dataset readDataset(const std::string& folder, const std::string& labels_file) {
   const fs::path root(folder);
   if (!fs::is_directory(root))
@@ -101,11 +110,8 @@ Dataset readDataset(const std::string& folder, const std::string& labels_file) {
     if (!fs::exists(label_path)) label_path = root / labels_file;
     if (!fs::exists(label_path))
       throw Error(ErrorCode::kNotFound, "label file '" + labels_file + "' does not exist");
-  } else if (fs::exists(root / "labels.tsv")) {
-    label_path = root / "labels.tsv";
   } else {
-    for (const auto& e : fs::directory_iterator(root))
-      if (e.path().extension() == ".cla") label_path = e.path();
+    label_path = folderLabelFile(folder);
     if (label_path.empty())
       throw Error(ErrorCode::kNotFound, "data set '" + folder +
                                             "' has neither labels.tsv nor a .cla file");
@@ -175,6 +181,15 @@ std::map<std::string, std::string> readLabelMap(const std::string& path) {
   }
   for (const TsvRow& row : readTsv(path)) out[row.name] = row.label;
   return out;
+}
+
+std::string labelOfFile(const std::map<std::string, std::string>& labels, const std::string& path) {
+  const fs::path p(path);
+  for (const std::string& key : {p.filename().string(), p.stem().string()}) {
+    auto it = labels.find(key);
+    if (it != labels.end()) return it->second;
+  }
+  return "";
 }
 
 }  // namespace shape

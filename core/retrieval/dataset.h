@@ -28,11 +28,19 @@ struct Dataset {
 // mesh with no label, a label for an unknown file, or a malformed label file.
 Dataset readDataset(const std::string& folder, const std::string& labels_file = "");
 
+// The label file of a data set folder: its labels.tsv, else its .cla file (the last one the
+// directory lists when there are several); "" when it has neither.
+std::string folderLabelFile(const std::string& folder);
+
 // Parses a Princeton .cla file into (model id, class name) pairs.
 std::vector<std::pair<std::string, std::string>> readClaFile(const std::string& path);
 
 // Labels of a labels.tsv (file name -> class) or a .cla file ("T<id>" and "<id>" -> class),
 // for labelling files outside a data set folder. Throws Error(kNotFound / kInvalidArgument).
 std::map<std::string, std::string> readLabelMap(const std::string& path);
+
+// The label of a mesh file in such a map: by its file name, else its stem; "" when neither
+// is listed.
+std::string labelOfFile(const std::map<std::string, std::string>& labels, const std::string& path);
 
 }  // namespace shape
