@@ -4,7 +4,6 @@
 #include <filesystem>
 #include <iomanip>
 #include <nlohmann/json.hpp>
-#include <numeric>
 #include <ostream>
 #include <sstream>
 
@@ -80,7 +79,8 @@ int runRegister(const std::string& mesh, int vertex, int top, const FsgArgs& arg
   return guardCommand(err, [&]() -> int {
     const Loaded l = load(mesh, args);
     const int v = preparedVertex(l, vertex, mesh);
-    const Eigen::MatrixXd D = registrationDistances(l.descriptor, l.basis, args.fsg, v);
+    const ShapeRegistration r = shapeRegistration(l, args.fsg, v, top);
+    const Eigen::MatrixXd& D = r.distances;
     const int S = static_cast<int>(args.fsg.scales.size());
     std::vector<std::string> written;
     if (!args.out.empty())
@@ -92,16 +92,11 @@ int runRegister(const std::string& mesh, int vertex, int top, const FsgArgs& arg
         written.push_back(path);
       }
     nlohmann::json j = {{"mesh", mesh}, {"vertex", vertex}, {"vertices", l.mesh.mesh.numVertices()}};
-    for (int s = 0; s < S; ++s) {
-      std::vector<int> order(D.rows());
-      std::iota(order.begin(), order.end(), 0);
-      std::sort(order.begin(), order.end(), [&](int a, int b) {
-        return D(a, s) < D(b, s) || (D(a, s) == D(b, s) && a < b);
-      });
+    for (const ScaleRegistration& sc : r.scales) {
       nlohmann::json list = nlohmann::json::array();
-      for (int r = 0; r < std::min<int>(top, static_cast<int>(order.size())); ++r)
-        list.push_back({{"vertex", l.input_of[order[r]]}, {"distance", D(order[r], s)}});
-      j["scales"].push_back({{"scale", args.fsg.scales[s]}, {"most_similar", list}});
+      for (const VertexDistance& m : sc.most_similar)
+        list.push_back({{"vertex", m.vertex}, {"distance", m.distance}});
+      j["scales"].push_back({{"scale", sc.scale}, {"most_similar", list}});
     }
     j["written"] = written;
     j["seconds"] = l.seconds;
@@ -127,8 +122,7 @@ int runCorrespond(const std::string& mesh_a, const std::string& mesh_b, int poin
                   const FsgArgs& args, std::ostream& out, std::ostream& err) {
   return guardCommand(err, [&]() -> int {
     const Loaded a = load(mesh_a, args), b = load(mesh_b, args);
-    const std::vector<int> chosen = farthestPoints(a.mesh.mesh.V, points);
-    const std::vector<PointMatch> matches = correspond(a.descriptor, b.descriptor, chosen);
+    const ShapeCorrespondence r = shapeCorrespondence(a, b, points);
     std::vector<std::string> written;
     if (!args.out.empty()) {
       // A: each vertex takes the colour of its nearest chosen point; B: of the nearest
@@ -147,22 +141,21 @@ int runCorrespond(const std::string& mesh_a, const std::string& mesh_b, int poin
         return c;
       };
       std::vector<int> bs;
-      for (const auto& m : matches) bs.push_back(m.b);
-      const Colors ca = colour(a.mesh.mesh, chosen), cb = colour(b.mesh.mesh, bs);
+      for (const auto& m : r.prepared) bs.push_back(m.b);
+      const Colors ca = colour(a.mesh.mesh, r.chosen), cb = colour(b.mesh.mesh, bs);
       written = {args.out + ".a.ply", args.out + ".b.ply"};
       writeMesh(written[0], a.mesh.mesh, &ca);
       writeMesh(written[1], b.mesh.mesh, &cb);
     }
     nlohmann::json j = {{"a", mesh_a}, {"b", mesh_b}, {"matches", nlohmann::json::array()}};
-    for (const auto& m : matches)
-      j["matches"].push_back(
-          {{"a", a.input_of[m.a]}, {"b", b.input_of[m.b]}, {"distance", m.distance}});
+    for (const auto& m : r.matches)
+      j["matches"].push_back({{"a", m.a}, {"b", m.b}, {"distance", m.distance}});
     j["written"] = written;
     if (args.json) {
       out << j.dump(2) << "\n";
       return 0;
     }
-    out << matches.size() << " points of " << mesh_a << " matched on " << mesh_b << "\n";
+    out << r.matches.size() << " points of " << mesh_a << " matched on " << mesh_b << "\n";
     for (const auto& m : j["matches"])
       out << "  " << m["a"].get<int>() << " -> " << m["b"].get<int>() << "  (" << std::setprecision(4)
           << m["distance"].get<double>() << ")\n";
@@ -175,25 +168,21 @@ int runSegment(const std::string& mesh, const SegmentOptions& so, const FsgArgs&
                std::ostream& out, std::ostream& err) {
   return guardCommand(err, [&]() -> int {
     const Loaded l = load(mesh, args);
-    const Eigen::VectorXi labels = segment(l.descriptor, l.mesh.mesh.V, so);
+    const ShapeSegmentation r = shapeSegmentation(l, so);
     if (!args.out.empty()) {
-      Colors c(labels.size(), 3);
-      for (Eigen::Index v = 0; v < labels.size(); ++v) c.row(v) = paletteColor(labels[v]);
+      Colors c(r.labels.size(), 3);
+      for (Eigen::Index v = 0; v < r.labels.size(); ++v) c.row(v) = paletteColor(r.labels[v]);
       writeMesh(args.out, l.mesh.mesh, &c);
     }
-    // Labels in the input's vertex order (-1 for vertices repair removed).
-    std::vector<int> by_input(l.mesh.vertex_map.size(), -1);
-    for (size_t in = 0; in < by_input.size(); ++in)
-      if (l.mesh.vertex_map[in] >= 0) by_input[in] = labels[l.mesh.vertex_map[in]];
-    std::vector<int> sizes(so.k, 0);
-    for (Eigen::Index v = 0; v < labels.size(); ++v) ++sizes[labels[v]];
     if (args.json) {
-      out << nlohmann::json{{"mesh", mesh}, {"k", so.k}, {"labels", by_input}, {"sizes", sizes}}.dump()
+      out << nlohmann::json{{"mesh", mesh}, {"k", so.k}, {"labels", r.input_labels},
+                            {"sizes", r.sizes}}
+                 .dump()
           << "\n";
       return 0;
     }
     out << mesh << ": " << so.k << " segments of sizes";
-    for (int s : sizes) out << " " << s;
+    for (int s : r.sizes) out << " " << s;
     out << "\n";
     if (!args.out.empty()) out << "wrote " << args.out << "\n";
     return 0;

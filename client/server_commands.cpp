@@ -24,6 +24,7 @@
 #include "command_util.h"
 #include "util/error.h"
 #include "util/file.h"
+#include "util/timer.h"
 
 namespace shape {
 namespace {
@@ -142,24 +143,6 @@ std::vector<std::string> meshFiles(const std::vector<std::string>& paths) {
   return out;
 }
 
-// The label file of a folder argument: labels.tsv, else its single .cla file.
-std::string folderLabels(const std::string& folder) {
-  if (fs::exists(fs::path(folder) / "labels.tsv")) return (fs::path(folder) / "labels.tsv").string();
-  std::string cla;
-  for (const auto& e : fs::directory_iterator(folder))
-    if (e.path().extension() == ".cla") cla = e.path().string();
-  return cla;
-}
-
-std::string labelOf(const std::map<std::string, std::string>& labels, const std::string& path) {
-  const fs::path p(path);
-  for (const std::string& key : {p.filename().string(), p.stem().string()}) {
-    auto it = labels.find(key);
-    if (it != labels.end()) return it->second;
-  }
-  return "";
-}
-
 template <class Writer>
 void writeShape(Writer* w, const std::string& name,
                 const std::string& label, const std::string& bytes, bool* ok) {
@@ -196,7 +179,7 @@ int runIngest(const ConnectionArgs& c, const IngestArgs& a, std::ostream& out, s
     } else {
       for (const std::string& p : a.paths)
         if (fs::is_directory(p)) {
-          const std::string lf = folderLabels(p);
+          const std::string lf = folderLabelFile(p);
           if (lf.empty()) continue;
           for (auto& [k, v] : readLabelMap(lf)) labels.emplace(k, v);
           err << "labels from " << lf << "\n";
@@ -213,7 +196,7 @@ int runIngest(const ConnectionArgs& c, const IngestArgs& a, std::ostream& out, s
       v1::IngestReply reply;
     };
     std::vector<Outcome> outcomes(files.size());
-    const auto start = std::chrono::steady_clock::now();
+    const Stopwatch watch;
     auto worker = [&] {
       for (size_t i; (i = next++) < files.size();) {
         Outcome& o = outcomes[i];
@@ -235,7 +218,7 @@ int runIngest(const ConnectionArgs& c, const IngestArgs& a, std::ostream& out, s
           auto writer = client.stub().Ingest(ctx.get(), &o.reply);
           bool ok = true;
           writeShape(writer.get(), fs::path(files[i]).filename().string(),
-                     labelOf(labels, files[i]), bytes, &ok);
+                     labelOfFile(labels, files[i]), bytes, &ok);
           writer->WritesDone();
           o.status = writer->Finish();
           if (!isBusy(o.status)) break;
@@ -247,8 +230,7 @@ int runIngest(const ConnectionArgs& c, const IngestArgs& a, std::ostream& out, s
     std::vector<std::thread> threads;
     for (int t = 0; t < std::max(1, a.jobs); ++t) threads.emplace_back(worker);
     for (auto& t : threads) t.join();
-    const double seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double seconds = watch.seconds();
 
     int stored = 0, duplicates = 0, failed = 0;
     nlohmann::json j = {{"shapes", nlohmann::json::array()}, {"failed", nlohmann::json::array()}};
@@ -502,12 +484,8 @@ int runEvaluateServer(const ConnectionArgs& c, const EvaluateArgs& a, std::ostre
     const int N = static_cast<int>(ds.items.size());
     Client client(c);
     std::map<std::string, double> seconds;
-    auto t0 = std::chrono::steady_clock::now();
-    auto lap = [&](const char* stage) {
-      const auto t = std::chrono::steady_clock::now();
-      seconds[stage] = std::chrono::duration<double>(t - t0).count();
-      t0 = t;
-    };
+    Stopwatch watch;
+    auto lap = [&](const char* stage) { seconds[stage] = watch.lap(); };
 
     // 1. Ingest in data set order on one stream (so ids follow that order), reading the
     //    replies as they come.
