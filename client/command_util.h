@@ -1,13 +1,28 @@
-// What every client command shares: the error line and exit code of a failed command, and
-// the progress bar of a long one.
+// What every client command shares: its registration on the command line, the error line
+// and exit code of a failed command, and the progress bar of a long one.
 #pragma once
 
+#include <functional>
 #include <ostream>
 #include <string>
 
 #include "util/error.h"
 
+namespace CLI {
+class App;
+}
+
 namespace shape {
+
+class Connection;
+
+// A subcommand with its flags, added to the command line by its add*Command function; once
+// the flags are parsed, `run` executes it with the connection to the server (commands that
+// compute locally never touch it) and returns the exit code.
+struct ClientCommand {
+  CLI::App* app = nullptr;
+  std::function<int(Connection& server)> run;
+};
 
 // Runs a command body returning its exit code; a shape::Error becomes
 // "error (<code>): <message>" on err and exit code 1.

@@ -1,7 +1,10 @@
 #include "describe_command.h"
 
+#include <CLI/CLI.hpp>
 #include <fstream>
 #include <iomanip>
+#include <iostream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <ostream>
 
@@ -88,6 +91,47 @@ int runDescribe(const DescribeArgs& args, std::ostream& out, std::ostream& err) 
         << ", descriptor " << t_desc << "\n";
     return 0;
   });
+}
+
+ClientCommand addDescribeCommand(CLI::App& app) {
+  struct Args {
+    DescribeArgs describe;
+    std::string descriptor = "sgws", mass = "barycentric", scales = "paper";
+  };
+  auto a = std::make_shared<Args>();
+  DescribeArgs& d = a->describe;
+  CLI::App* c = app.add_subcommand(
+      "describe", "Read a mesh and print its repairs, Laplace-Beltrami spectrum and timings");
+  c->add_option("MESH", d.mesh_path, "Mesh file (.off, .obj, .ply, .stl)")->required();
+  c->add_option("--k", d.eigen.k, "Number of eigenpairs (capped at #V - 1)")
+      ->default_val(150)
+      ->check(CLI::Range(1, 100000));
+  c->add_option("--descriptor", a->descriptor, "Point signature: sgws, hks, wks, sihks")
+      ->default_val("sgws")
+      ->check(CLI::IsMember({"sgws", "hks", "wks", "sihks"}));
+  c->add_option("--R", d.descriptor.sgws.resolution, "SGWS resolution R")
+      ->default_val(2)
+      ->check(CLI::Range(1, 12));
+  c->add_option("--scales", a->scales, "SGWS scale variant: paper or authors")
+      ->default_val("paper")
+      ->check(CLI::IsMember({"paper", "authors"}));
+  c->add_option("--mass", a->mass, "Lumped mass: barycentric or voronoi")
+      ->default_val("barycentric")
+      ->check(CLI::IsMember({"barycentric", "voronoi"}));
+  c->add_option("--faces", d.prepare.target_faces,
+                "Decimate to at most this many faces first (0 = keep)")
+      ->default_val(0)
+      ->check(CLI::NonNegativeNumber);
+  c->add_option("--out", d.out_csv, "Write the #V x d descriptor matrix as CSV");
+  c->add_flag("--json", d.json, "Print one JSON object instead of the report");
+  return {c, [a](Connection&) {
+            DescribeArgs& d = a->describe;
+            d.descriptor.type = parseDescriptorType(a->descriptor);
+            d.eigen.mass = a->mass == "voronoi" ? MassType::kMixedVoronoi : MassType::kBarycentric;
+            d.descriptor.sgws.scales =
+                a->scales == "authors" ? SgwsScales::kAuthors : SgwsScales::kPaper;
+            return runDescribe(d, std::cout, std::cerr);
+          }};
 }
 
 }  // namespace shape

@@ -6,6 +6,7 @@
 #include <iosfwd>
 #include <string>
 
+#include "command_util.h"
 #include "descriptors/descriptor.h"
 #include "mesh/prepare_mesh.h"
 #include "spectral/eigenbasis.h"
@@ -24,5 +25,7 @@ struct DescribeArgs {
 // Returns the process exit code: 0 on success, 1 when the mesh or a solver failed (the
 // error, with its code name, goes to `err`).
 int runDescribe(const DescribeArgs& args, std::ostream& out, std::ostream& err);
+
+ClientCommand addDescribeCommand(CLI::App& app);
 
 }  // namespace shape

@@ -2,14 +2,18 @@
 
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <fstream>
 #include <iomanip>
+#include <iostream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <ostream>
 #include <sstream>
 
 #include "command_util.h"
+#include "evaluate_server.h"
 #include "util/error.h"
 
 namespace shape {
@@ -124,6 +128,88 @@ int runEvaluate(const EvaluateArgs& args, std::ostream& out, std::ostream& err) 
     printEvaluation(view, args.json, args.plot_svg, out);
     return 0;
   });
+}
+
+ClientCommand addEvaluateCommand(CLI::App& app) {
+  struct Args {
+    EvaluateArgs evaluate;
+    std::string descriptor = descriptorChannelsName(RetrievalOptions()), coding, combine, distance,
+                scales = "paper";
+    bool local = false, raw = false;
+  };
+  auto a = std::make_shared<Args>();
+  EvaluateArgs& ev = a->evaluate;
+  RetrievalOptions& o = ev.options;
+  CLI::App* c = app.add_subcommand(
+      "evaluate", "SHREC-style retrieval evaluation of a labelled data set (NN, FT, ST, E, DCG)");
+  c->add_option("DATASET", ev.dataset,
+                "Folder of meshes with labels.tsv or a .cla file (meshes/ subfolder ok)")
+      ->required();
+  c->add_flag("--local", a->local, "Compute everything in this process (else use --server)");
+  c->add_option("--labels", ev.labels, "Label file (labels.tsv or .cla) to use");
+  c->add_option("--descriptor", a->descriptor,
+                "Point signature: sgws, hks, wks, sihks or fsg, or several joined by + "
+                "(late fusion: one vocabulary each, histograms side by side)")
+      ->default_val(a->descriptor);
+  c->add_option("--expand", o.query_expansion,
+                "Query expansion: also average the distances of each query's N nearest "
+                "(0 = plain distances; through --server the server's --expand applies)")
+      ->default_val(o.query_expansion)
+      ->check(CLI::Range(0, 20));
+  c->add_option("--R", o.descriptor.sgws.resolution, "SGWS resolution R")
+      ->default_val(o.descriptor.sgws.resolution)
+      ->check(CLI::Range(1, 12));
+  c->add_option("--scales", a->scales, "SGWS scale variant: paper or authors")
+      ->default_val("paper")
+      ->check(CLI::IsMember({"paper", "authors"}));
+  c->add_flag("--dedup", o.descriptor.sgws.drop_duplicates, "Drop SGWS's duplicate columns");
+  c->add_option("--levels", o.pyramid.levels, "ISPM levels 0..L (0 = no partitions)")
+      ->default_val(o.pyramid.levels)
+      ->check(CLI::Range(0, 7));
+  c->add_option("--combine", a->combine, "Level combination: single, sum, spm")
+      ->default_val(combineName(o.pyramid.combine))
+      ->check(CLI::IsMember({"single", "sum", "spm"}));
+  c->add_option("--vocab", o.vocabulary.size, "Vocabulary size")
+      ->default_val(o.vocabulary.size)
+      ->check(CLI::Range(2, 4096));
+  c->add_option("--coding", a->coding, "Coding: hard, soft, uncertainty")
+      ->default_val(codingName(o.coding))
+      ->check(CLI::IsMember({"hard", "soft", "uncertainty"}));
+  c->add_option("--distance", a->distance, "Histogram distance: l1, l2, chi2")
+      ->default_val(histogramDistanceName(o.pyramid.distance))
+      ->check(CLI::IsMember({"l1", "l2", "chi2"}));
+  c->add_option("--k", o.eigen.k, "Eigenpairs per shape")
+      ->default_val(o.eigen.k)
+      ->check(CLI::Range(2, 100000));
+  c->add_option("--k-fraction", o.k_fraction,
+                "Cap k at this fraction of each mesh's vertex count (0 = no cap)")
+      ->default_val(o.k_fraction)
+      ->check(CLI::Range(0.0, 1.0));
+  c->add_option("--faces", o.prepare.target_faces,
+                "Simplify every mesh to at most N faces first (0 = keep)")
+      ->default_val(0)
+      ->check(CLI::NonNegativeNumber);
+  c->add_option("--seed", o.vocabulary.seed, "k-means seed")->default_val(o.vocabulary.seed);
+  c->add_flag("--raw-descriptors", a->raw,
+              "Do not L2-normalize descriptors before coding (SPEC says normalize)");
+  c->add_flag("--area-weighted", o.area_weighted, "Weight each vertex's code by its area");
+  c->add_option("--cache", ev.cache_dir,
+                "Spectrum cache folder (default $XDG_CACHE_HOME/shape-retrieval)");
+  c->add_flag("--no-cache", ev.no_cache, "Neither read nor write the spectrum cache");
+  c->add_flag("--json", ev.json, "Print one JSON object instead of the table");
+  c->add_option("--plot", ev.plot_svg, "Write the precision-recall curve as SVG");
+  return {c, [a](Connection& server) {
+            EvaluateArgs& ev = a->evaluate;
+            setDescriptorChannels(ev.options, a->descriptor);
+            ev.options.descriptor.sgws.scales =
+                a->scales == "authors" ? SgwsScales::kAuthors : SgwsScales::kPaper;
+            ev.options.coding = parseCoding(a->coding);
+            ev.options.vocabulary.normalize_rows = !a->raw;
+            ev.options.pyramid.combine = parseCombine(a->combine);
+            ev.options.pyramid.distance = parseHistogramDistance(a->distance);
+            if (!a->local) return runEvaluateServer(server, ev, std::cout, std::cerr);
+            return runEvaluate(ev, std::cout, std::cerr);
+          }};
 }
 
 }  // namespace shape

@@ -8,6 +8,7 @@
 #include <utility>
 #include <vector>
 
+#include "command_util.h"
 #include "retrieval/evaluate_dataset.h"
 #include "retrieval/options.h"
 
@@ -44,5 +45,8 @@ int runEvaluate(const EvaluateArgs& args, std::ostream& out, std::ostream& err);
 
 // The precision-recall curve as a standalone SVG document.
 std::string precisionRecallSvg(const RetrievalReport& report, const std::string& title);
+
+// `evaluate`: in-process with --local, else through the server (runEvaluateServer).
+ClientCommand addEvaluateCommand(CLI::App& app);
 
 }  // namespace shape

@@ -1,12 +1,16 @@
 #include "fsg_commands.h"
 
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <filesystem>
 #include <iomanip>
+#include <iostream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <ostream>
 #include <sstream>
 
+#include "connection.h"
 #include "mesh/prepare_mesh.h"
 #include "mesh/write_mesh.h"
 #include "spectral/eigenbasis.h"
@@ -187,6 +191,214 @@ int runSegment(const std::string& mesh, const SegmentOptions& so, const FsgArgs&
     if (!args.out.empty()) out << "wrote " << args.out << "\n";
     return 0;
   });
+}
+
+namespace {
+v1::FsgParams fsgParams(const FsgArgs& args) {
+  v1::FsgParams p;
+  for (double x : args.fsg.scales) p.add_scales(x);
+  p.set_samples(args.fsg.samples);
+  p.set_eigenpairs(args.eigenpairs);
+  return p;
+}
+}  // namespace
+
+int runRegisterRemote(Connection& server, int64_t id, int vertex, int top, const FsgArgs& args,
+                      std::ostream& out, std::ostream& err) {
+  return guardCommand(err, [&]() -> int {
+    Connection::Stub& stub = server.stub();
+    v1::RegisterRequest req;
+    req.set_id(id);
+    req.set_vertex(vertex);
+    req.set_top(top);
+    *req.mutable_fsg() = fsgParams(args);
+    v1::RegisterReply reply;
+    auto ctx = server.context(5);
+    if (grpc::Status s = stub.Register(ctx.get(), req, &reply); !s.ok())
+      return fail(err, s, "register");
+    nlohmann::json j = {{"id", id}, {"vertex", vertex}, {"seconds", reply.seconds()}};
+    for (const auto& sc : reply.scales()) {
+      nlohmann::json list = nlohmann::json::array();
+      for (int v : sc.most_similar())
+        list.push_back({{"vertex", v}, {"distance", sc.distances(v)}});
+      j["scales"].push_back({{"scale", sc.scale()}, {"most_similar", list}});
+    }
+    if (args.json) {
+      out << j.dump(2) << "\n";
+    } else {
+      out << "shape " << id << ": descriptor distance to vertex " << vertex << "\n";
+      for (const auto& sc : j["scales"]) {
+        out << "scale " << sc["scale"].get<double>() << ", most similar:";
+        for (const auto& m : sc["most_similar"]) out << " " << m["vertex"].get<int>();
+        out << "\n";
+      }
+    }
+    return 0;
+  });
+}
+
+int runCorrespondRemote(Connection& server, int64_t id_a, int64_t id_b, int points,
+                        const FsgArgs& args, std::ostream& out, std::ostream& err) {
+  return guardCommand(err, [&]() -> int {
+    Connection::Stub& stub = server.stub();
+    v1::CorrespondRequest req;
+    req.set_id_a(id_a);
+    req.set_id_b(id_b);
+    req.set_points(points);
+    *req.mutable_fsg() = fsgParams(args);
+    v1::CorrespondReply reply;
+    auto ctx = server.context(5);
+    if (grpc::Status s = stub.Correspond(ctx.get(), req, &reply); !s.ok())
+      return fail(err, s, "correspond");
+    nlohmann::json j = {{"a", id_a}, {"b", id_b}, {"matches", nlohmann::json::array()}};
+    for (const auto& m : reply.matches())
+      j["matches"].push_back({{"a", m.a()}, {"b", m.b()}, {"distance", m.distance()}});
+    if (args.json) {
+      out << j.dump(2) << "\n";
+    } else {
+      out << reply.matches_size() << " points of shape " << id_a << " matched on shape " << id_b
+          << "\n";
+      for (const auto& m : reply.matches())
+        out << "  " << m.a() << " -> " << m.b() << "  (" << m.distance() << ")\n";
+    }
+    return 0;
+  });
+}
+
+int runSegmentRemote(Connection& server, int64_t id, const SegmentOptions& so, const FsgArgs& args,
+                     std::ostream& out, std::ostream& err) {
+  return guardCommand(err, [&]() -> int {
+    Connection::Stub& stub = server.stub();
+    v1::SegmentRequest req;
+    req.set_id(id);
+    req.set_k(so.k);
+    req.set_seed(so.seed);
+    req.set_coordinate_weight(so.coordinate_weight);
+    *req.mutable_fsg() = fsgParams(args);
+    v1::SegmentReply reply;
+    auto ctx = server.context(5);
+    if (grpc::Status s = stub.Segment(ctx.get(), req, &reply); !s.ok())
+      return fail(err, s, "segment");
+    const std::vector<int> labels(reply.labels().begin(), reply.labels().end());
+    const std::vector<int> sizes(reply.sizes().begin(), reply.sizes().end());
+    if (args.json) {
+      out << nlohmann::json{{"id", id}, {"k", so.k}, {"labels", labels}, {"sizes", sizes}}.dump()
+          << "\n";
+    } else {
+      out << "shape " << id << ": " << so.k << " segments of sizes";
+      for (int n : sizes) out << " " << n;
+      out << "\n";
+    }
+    return 0;
+  });
+}
+
+namespace {
+
+// The flags the three commands share.
+void addFsgFlags(CLI::App* c, FsgArgs& fsg) {
+  c->add_option("--scales", fsg.fsg.scales,
+                "Neighbourhood radii as fractions of the largest biharmonic distance")
+      ->delimiter(',')
+      ->default_str("0.05,0.25")
+      ->check(CLI::Range(1e-6, 1.0));
+  c->add_option("--samples", fsg.fsg.samples, "Poisson-disk samples per neighbourhood")
+      ->default_val(fsg.fsg.samples)
+      ->check(CLI::Range(1, 1000));
+  c->add_option("--eigenpairs", fsg.eigenpairs, "Eigenpairs of the basis")
+      ->default_val(fsg.eigenpairs)
+      ->check(CLI::Range(3, 100000));
+  c->add_flag("--json", fsg.json, "Print one JSON object");
+}
+
+// Whether exactly one of a file and a stored id was given (else the usage error on stderr).
+bool oneOf(bool file, bool id, const char* what) {
+  if (file == id) std::cerr << "error: " << what << " takes a mesh file or a stored id (one)\n";
+  return file != id;
+}
+
+}  // namespace
+
+ClientCommand addRegisterCommand(CLI::App& app) {
+  struct Args {
+    FsgArgs fsg;
+    std::string mesh;
+    int64_t id = 0;
+    int vertex = 0, top = 10;
+  };
+  auto a = std::make_shared<Args>();
+  CLI::App* c = app.add_subcommand(
+      "register", "Descriptor distance of every vertex to one vertex, per scale (FSG)");
+  c->add_option("MESH", a->mesh, "Mesh file (or --id for a stored shape)");
+  c->add_option("--id", a->id, "A shape stored in the server (--server) instead of a file");
+  c->add_option("--vertex", a->vertex, "The chosen vertex (index in the file)")->required();
+  c->add_option("--top", a->top, "Most similar vertices listed per scale")->default_val(a->top);
+  c->add_option("--out", a->fsg.out,
+                "Write FILE.ply coloured blue (near) to red (far); "
+                "FILE.<scale>.ply with several scales");
+  addFsgFlags(c, a->fsg);
+  return {c, [a](Connection& server) {
+            if (!oneOf(!a->mesh.empty(), a->id != 0, "register")) return 2;
+            if (a->id)
+              return runRegisterRemote(server, a->id, a->vertex, a->top, a->fsg, std::cout,
+                                       std::cerr);
+            return runRegister(a->mesh, a->vertex, a->top, a->fsg, std::cout, std::cerr);
+          }};
+}
+
+ClientCommand addCorrespondCommand(CLI::App& app) {
+  struct Args {
+    FsgArgs fsg;
+    std::string a, b;
+    std::vector<int64_t> ids;
+    int points = 50;
+  };
+  auto a = std::make_shared<Args>();
+  CLI::App* c = app.add_subcommand("correspond", "Sparse correspondence from A to B (FSG)");
+  c->add_option("A", a->a, "First mesh");
+  c->add_option("B", a->b, "Second mesh");
+  c->add_option("--ids", a->ids, "Two shapes stored in the server instead of files")->expected(2);
+  c->add_option("--points", a->points, "Farthest-point samples of A to match")
+      ->default_val(a->points)
+      ->check(CLI::Range(1, 100000));
+  c->add_option("--out", a->fsg.out, "Write PREFIX.a.ply and PREFIX.b.ply with matching colours");
+  addFsgFlags(c, a->fsg);
+  return {
+      c, [a](Connection& server) {
+        if (!oneOf(!a->a.empty() && !a->b.empty(), !a->ids.empty(), "correspond (A B or --ids)"))
+          return 2;
+        if (!a->ids.empty())
+          return runCorrespondRemote(server, a->ids[0], a->ids[1], a->points, a->fsg, std::cout,
+                                     std::cerr);
+        return runCorrespond(a->a, a->b, a->points, a->fsg, std::cout, std::cerr);
+      }};
+}
+
+ClientCommand addSegmentCommand(CLI::App& app) {
+  struct Args {
+    FsgArgs fsg;
+    std::string mesh;
+    int64_t id = 0;
+    SegmentOptions segment;
+  };
+  auto a = std::make_shared<Args>();
+  SegmentOptions& so = a->segment;
+  CLI::App* c = app.add_subcommand("segment", "k-means segmentation on FSG + coordinates");
+  c->add_option("MESH", a->mesh, "Mesh file (or --id for a stored shape)");
+  c->add_option("--id", a->id, "A shape stored in the server (--server) instead of a file");
+  c->add_option("--k", so.k, "Segments")->default_val(so.k)->check(CLI::Range(1, 1000));
+  c->add_option("--coordinate-weight", so.coordinate_weight,
+                "Weight of the (unit-area) coordinates")
+      ->default_val(so.coordinate_weight);
+  c->add_option("--seed", so.seed, "k-means seed")->default_val(so.seed);
+  c->add_option("--out", a->fsg.out, "Write a PLY coloured by segment");
+  addFsgFlags(c, a->fsg);
+  return {c, [a](Connection& server) {
+            if (!oneOf(!a->mesh.empty(), a->id != 0, "segment")) return 2;
+            if (a->id)
+              return runSegmentRemote(server, a->id, a->segment, a->fsg, std::cout, std::cerr);
+            return runSegment(a->mesh, a->segment, a->fsg, std::cout, std::cerr);
+          }};
 }
 
 }  // namespace shape

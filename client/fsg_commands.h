@@ -1,11 +1,14 @@
 // `shape-client register | correspond | segment`: the feature structural graph descriptor's
-// uses on mesh files, in-process. Vertex indices in and out are those of the input files.
+// uses, on mesh files in-process or on stored shapes through the server (--id, --ids).
+// Vertex indices in and out are those of the input files.
 #pragma once
 
+#include <cstdint>
 #include <iosfwd>
 #include <string>
 #include <vector>
 
+#include "command_util.h"
 #include "fsg/fsg_apps.h"
 
 namespace shape {
@@ -31,5 +34,20 @@ int runCorrespond(const std::string& mesh_a, const std::string& mesh_b, int poin
 // k-means segments of [descriptor | coordinates]; --out writes a coloured PLY.
 int runSegment(const std::string& mesh, const SegmentOptions& segment, const FsgArgs& args,
                std::ostream& out, std::ostream& err);
+
+// The same calls on stored shapes (register --id, correspond --ids, segment --id); JSON and
+// text as the local commands print them (args.out is not used).
+int runRegisterRemote(Connection& server, int64_t id, int vertex, int top, const FsgArgs& args,
+                      std::ostream& out, std::ostream& err);
+int runCorrespondRemote(Connection& server, int64_t id_a, int64_t id_b, int points,
+                        const FsgArgs& args, std::ostream& out, std::ostream& err);
+int runSegmentRemote(Connection& server, int64_t id, const SegmentOptions& segment,
+                     const FsgArgs& args, std::ostream& out, std::ostream& err);
+
+// Each runs the local command on a file, or the remote one on stored shapes; exit code 2
+// when neither or both are given.
+ClientCommand addRegisterCommand(CLI::App& app);
+ClientCommand addCorrespondCommand(CLI::App& app);
+ClientCommand addSegmentCommand(CLI::App& app);
 
 }  // namespace shape
