@@ -49,6 +49,9 @@ target_link_libraries(hostile_test PRIVATE shape_proto shape_store shape_mesh)
 target_compile_definitions(hostile_test PRIVATE
   SHAPE_SERVER_BINARY="$<TARGET_FILE:shape-server>" SHAPE_CLIENT_BINARY="$<TARGET_FILE:shape-client>")
 add_dependencies(hostile_test shape-server shape-client)
+# The client's server commands against a gmock stub (no server).
+shape_test(client_test client_test.cpp)
+target_link_libraries(client_test PRIVATE shape_client_commands GTest::gmock CLI11::CLI11)
 shape_test(fsg_test fsg_test.cpp)
 target_link_libraries(fsg_test PRIVATE shape_fsg)
 # Ingest, query, delete and train at once on one Collection, in process (scripts/sanitize.sh
