@@ -5,6 +5,6 @@ target_link_libraries(shape_service PUBLIC shape_collection shape_proto)
 target_compile_definitions(shape_service PRIVATE SHAPE_VERSION="${PROJECT_VERSION}")
 shape_warnings(shape_service)
 
-add_executable(shape-server main.cpp)
+add_executable(shape-server main.cpp server_flags.cpp)
 target_link_libraries(shape-server PRIVATE shape_service gRPC::grpc++_reflection CLI11::CLI11)
 shape_warnings(shape-server)

@@ -1,0 +1,166 @@
+#include "server_flags.h"
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cstdlib>
+#include <iostream>
+
+#include "util/file.h"
+
+namespace shape {
+namespace {
+
+std::string trim(std::string s) {
+  while (!s.empty() &&
+         (s.back() == '\n' || s.back() == '\r' || s.back() == ' ' || s.back() == '\t'))
+    s.pop_back();
+  size_t first = 0;
+  while (first < s.size() && (s[first] == ' ' || s[first] == '\t')) ++first;
+  return s.substr(first);
+}
+
+// Whether a listen address only reaches this machine.
+bool loopbackOnly(const std::string& listen) {
+  const std::string host = listen.substr(0, listen.rfind(':'));
+  return host == "127.0.0.1" || host == "localhost" || host == "[::1]" || host == "::1" ||
+         host.rfind("127.", 0) == 0 || host.rfind("unix:", 0) == 0 || listen.rfind("unix:", 0) == 0;
+}
+
+}  // namespace
+
+std::string readServerFile(const std::string& path, const char* what) {
+  return readFileBytes(path, std::string(what) + " file", ErrorCode::kNotFound);
+}
+
+void addServerFlags(CLI::App& app, ServerFlags& f) {
+  CollectionOptions& options = f.options;
+  app.add_option("--db", f.db, "SQLite database file (created when missing)")->required();
+  app.add_option("--listen", f.listen, "Address to serve on (host:port; port 0 picks a free one)")
+      ->default_val(f.listen);
+  app.add_option("--threads", f.threads,
+                 "Threads for cheap calls (health, Stats, Get, List, query by id), served "
+                 "beside the heavy ones")
+      ->default_val(f.threads)
+      ->check(CLI::Range(1, 1024));
+  app.add_option("--heavy-calls", f.heavy_calls,
+                 "Heavy calls (ingest, query by mesh, delete, train, evaluate, FSG) computing "
+                 "at once; default: the machine's cores")
+      ->default_val(f.heavy_calls)
+      ->check(CLI::Range(1, 256));
+  app.add_option("--heavy-queue", f.heavy_queue,
+                 "Heavy calls waiting for a slot; more are refused with RESOURCE_EXHAUSTED "
+                 "(-1: four times --heavy-calls)")
+      ->default_val(f.heavy_queue)
+      ->check(CLI::Range(-1, 4096));
+  app.add_option("--max-call-seconds", f.max_call_seconds,
+                 "A heavy call still running after this long is cancelled, client deadline "
+                 "or not")
+      ->default_val(f.max_call_seconds)
+      ->check(CLI::Range(1, 7 * 24 * 3600));
+  app.add_option("--max-message-mb", f.max_message_mb, "Largest gRPC message, MiB")
+      ->default_val(f.max_message_mb)
+      ->check(CLI::Range(1, 2047));
+  app.add_option("--max-mesh-mb", f.max_mesh_mb, "Largest mesh file, MiB")
+      ->default_val(f.max_mesh_mb)
+      ->check(CLI::Range(1, 4096));
+  app.add_option("--max-vertices", options.max_vertices, "Largest mesh, vertices after reading")
+      ->default_val(options.max_vertices)
+      ->check(CLI::Range(3, 100000000));
+  app.add_option("--index", f.index_kind, "Candidate index: auto, exact, kdtree, kmeans")
+      ->default_val(f.index_kind)
+      ->check(CLI::IsMember({"auto", "exact", "kdtree", "kmeans"}));
+  app.add_option("--exact-below", options.index.exact_below,
+                 "With --index auto: brute force below this many shapes")
+      ->default_val(options.index.exact_below)
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--checks", options.index.checks, "FLANN leaves visited per search")
+      ->default_val(options.index.checks)
+      ->check(CLI::Range(1, 1000000));
+  app.add_option("--candidates", options.candidates, "Index candidates re-ranked exactly")
+      ->default_val(options.candidates)
+      ->check(CLI::Range(1, 1000000));
+  f.descriptor = descriptorChannelsName(options.pipeline);
+  app.add_option("--descriptor", f.descriptor,
+                 "Point signatures of a new database (sgws, hks, wks, sihks, or several joined "
+                 "by +); an existing one must be opened with the ones it was made with")
+      ->default_val(f.descriptor);
+  app.add_option("--expand", options.pipeline.query_expansion,
+                 "Query expansion: also average the distances of the query's N nearest (0 = off)")
+      ->default_val(options.pipeline.query_expansion)
+      ->check(CLI::Range(0, 20));
+  app.add_flag("--keep-spectra", options.keep_spectra, "Store whole eigenvector matrices too");
+  app.add_option("--token-file", f.token_file,
+                 "File holding the token clients must send (or set SHAPE_SERVER_TOKEN); "
+                 "an empty token is an error");
+  app.add_option("--auth", f.auth,
+                 "What the token guards: writes = every call that changes the collection or "
+                 "makes the server compute (ingest, query by mesh, delete, train, evaluate, "
+                 "FSG); all = every call but health checks")
+      ->default_val(f.auth)
+      ->check(CLI::IsMember({"writes", "all"}));
+  app.add_option("--tls-cert", f.tls_cert, "PEM certificate chain: serve TLS instead of plaintext");
+  app.add_option("--tls-key", f.tls_key, "PEM private key of --tls-cert");
+  app.add_option("--port-file", f.port_file, "Write the bound port to this file once serving");
+  app.add_option("--grace", f.grace,
+                 "Seconds in-flight calls get to finish on SIGTERM; then they are cancelled")
+      ->default_val(f.grace)
+      ->check(CLI::Range(0, 3600));
+}
+
+int resolveServerFlags(ServerFlags& f, ServiceOptions* service) {
+  if (!f.token_file.empty()) {
+    service->token = trim(readServerFile(f.token_file, "token"));
+    if (service->token.empty()) {
+      std::cerr << "error: the token file '" << f.token_file
+                << "' is empty: put a token in it (e.g. openssl rand -hex 32), or drop "
+                   "--token-file to run without authentication on loopback\n";
+      return 2;
+    }
+  } else if (const char* t = std::getenv("SHAPE_SERVER_TOKEN")) {
+    service->token = trim(t);
+    if (service->token.empty()) {
+      std::cerr << "error: SHAPE_SERVER_TOKEN is set but empty: set it to a token, or "
+                   "unset it to run without authentication on loopback\n";
+      return 2;
+    }
+  }
+  service->auth = parseAuthMode(f.auth);
+  if (service->auth == AuthMode::kAll && service->token.empty()) {
+    std::cerr << "error: --auth all needs a token (--token-file or SHAPE_SERVER_TOKEN)\n";
+    return 2;
+  }
+  for (char c : service->token)
+    if (static_cast<unsigned char>(c) < 0x21 || static_cast<unsigned char>(c) > 0x7e) {
+      std::cerr << "error: the token must be printable ASCII without spaces\n";
+      return 2;
+    }
+  if ((f.tls_cert.empty()) != (f.tls_key.empty())) {
+    std::cerr << "error: --tls-cert and --tls-key go together\n";
+    return 2;
+  }
+  service->limits.max_mesh_bytes = static_cast<int64_t>(f.max_mesh_mb) << 20;
+  service->heavy_slots = f.heavy_calls;
+  service->heavy_queue = f.heavy_queue < 0 ? 4 * f.heavy_calls : f.heavy_queue;
+  service->max_call = std::chrono::seconds(f.max_call_seconds);
+  if (!loopbackOnly(f.listen)) {
+    if (f.tls_cert.empty())
+      std::cerr << "warning: listening on " << f.listen
+                << " beyond loopback without TLS: tokens and meshes cross the network in "
+                   "clear (--tls-cert/--tls-key)\n";
+    if (service->token.empty())
+      std::cerr << "warning: listening on " << f.listen
+                << " beyond loopback without a token: anyone who reaches the port can "
+                   "ingest, delete and train (--token-file)\n";
+  }
+  f.options.index.kind = parseIndexKind(f.index_kind);
+  setDescriptorChannels(f.options.pipeline, f.descriptor);
+  if (f.options.pipeline.use_fsg) {
+    std::cerr << "error: --descriptor fsg is for evaluate --local; the server's FSG calls "
+                 "are Register, Correspond and Segment\n";
+    return 2;
+  }
+  f.options.max_mesh_bytes = static_cast<int64_t>(f.max_mesh_mb) << 20;
+  return 0;
+}
+
+}  // namespace shape

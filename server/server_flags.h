@@ -1,0 +1,39 @@
+// shape-server's command line: the flags with their defaults and checks, and what they make
+// of the service's and the collection's options.
+#pragma once
+
+#include <string>
+#include <thread>
+
+#include "collection/collection.h"
+#include "service.h"
+
+namespace CLI {
+class App;
+}
+
+namespace shape {
+
+struct ServerFlags {
+  std::string db, listen = "127.0.0.1:50051", token_file, tls_cert, tls_key, port_file,
+                  index_kind = "auto", auth = "writes", descriptor;
+  int threads = 8, max_message_mb = 64, max_mesh_mb = 64, grace = 30,
+      heavy_calls = static_cast<int>(std::max(1u, std::thread::hardware_concurrency())),
+      heavy_queue = -1, max_call_seconds = 3600;
+  CollectionOptions options;  // --max-vertices, --exact-below, ... land here directly
+};
+
+void addServerFlags(CLI::App& app, ServerFlags& flags);
+
+// The service's options and the rest of the collection's (flags.options) from the parsed
+// flags, reading the token file; warns on stderr about a listen address beyond loopback
+// without TLS or a token. Returns 0, or exit code 2 with the message on stderr for a token or
+// flag combination that cannot serve. Throws Error for an unreadable token file or a bad
+// --descriptor.
+int resolveServerFlags(ServerFlags& flags, ServiceOptions* service);
+
+// A file the server is given (the token, TLS key and certificate); Error(kNotFound) naming
+// it as `what` when it cannot be read.
+std::string readServerFile(const std::string& path, const char* what);
+
+}  // namespace shape
