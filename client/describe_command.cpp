@@ -51,17 +51,17 @@ int runDescribe(const DescribeArgs& args, std::ostream& out, std::ostream& err) 
                       {"degenerate_faces", pm.repairs.degenerate_faces},
                       {"duplicate_faces", pm.repairs.duplicate_faces},
                       {"polygons_triangulated", pm.read.polygons_triangulated}};
-      j["eigenvalues"] = std::vector<double>(basis.values.data(),
-                                             basis.values.data() + basis.values.size());
+      j["eigenvalues"] =
+          std::vector<double>(basis.values.data(), basis.values.data() + basis.values.size());
       j["max_residual"] = basis.max_residual;
       j["relative_residual"] = basis.relative_residual;
       j["orthonormality_error"] = basis.orthonormality_error;
       j["solver"] = basis.method;
       j["descriptor"] = descriptorTypeName(args.descriptor.type);
       j["descriptor_dimension"] = desc.cols();
-      j["seconds"] = {{"load", t_load},        {"operators", t_ops}, {"eigensolve", t_eig},
-                      {"descriptor", t_desc},  {"write", t_write},
-                      {"total", t_load + t_ops + t_eig + t_desc + t_write}};
+      j["seconds"] = {{"load", t_load},      {"operators", t_ops},
+                      {"eigensolve", t_eig}, {"descriptor", t_desc},
+                      {"write", t_write},    {"total", t_load + t_ops + t_eig + t_desc + t_write}};
       out << j.dump(2) << '\n';
       return 0;
     }

@@ -25,8 +25,8 @@ nlohmann::json scoresJson(const Scores& s) {
 
 void printRow(std::ostream& out, const std::string& name, const Scores& s) {
   out << std::left << std::setw(16) << name << std::right << std::fixed << std::setprecision(4)
-      << std::setw(8) << s.nn << std::setw(8) << s.ft << std::setw(8) << s.st << std::setw(8)
-      << s.e << std::setw(8) << s.dcg << "\n";
+      << std::setw(8) << s.nn << std::setw(8) << s.ft << std::setw(8) << s.st << std::setw(8) << s.e
+      << std::setw(8) << s.dcg << "\n";
 }
 
 }  // namespace
@@ -46,9 +46,9 @@ std::string precisionRecallSvg(const RetrievalReport& report, const std::string&
       << "\" stroke=\"#ddd\"/>\n<line x1=\"" << L << "\" y1=\"" << y << "\" x2=\"" << L + S
       << "\" y2=\"" << y << "\" stroke=\"#ddd\"/>\n";
     if (i % 2 == 0)
-      s << "<text x=\"" << x << "\" y=\"" << T + S + 16 << "\" text-anchor=\"middle\">"
-        << i / 10.0 << "</text>\n<text x=\"" << L - 8 << "\" y=\"" << y + 4
-        << "\" text-anchor=\"end\">" << i / 10.0 << "</text>\n";
+      s << "<text x=\"" << x << "\" y=\"" << T + S + 16 << "\" text-anchor=\"middle\">" << i / 10.0
+        << "</text>\n<text x=\"" << L - 8 << "\" y=\"" << y + 4 << "\" text-anchor=\"end\">"
+        << i / 10.0 << "</text>\n";
   }
   s << "<rect x=\"" << L << "\" y=\"" << T << "\" width=\"" << S << "\" height=\"" << S
     << "\" fill=\"none\" stroke=\"black\"/>\n"
@@ -88,9 +88,9 @@ void printEvaluation(const EvaluationView& v, bool json, const std::string& plot
     return;
   }
   out << v.title << "\n" << v.options << "\n\n";
-  out << std::left << std::setw(16) << "class" << std::right << std::setw(8) << "NN"
-      << std::setw(8) << "FT" << std::setw(8) << "ST" << std::setw(8) << "E" << std::setw(8)
-      << "DCG" << "\n";
+  out << std::left << std::setw(16) << "class" << std::right << std::setw(8) << "NN" << std::setw(8)
+      << "FT" << std::setw(8) << "ST" << std::setw(8) << "E" << std::setw(8) << "DCG"
+      << "\n";
   for (const auto& [cls, s] : v.report.per_class) printRow(out, cls, s);
   out << std::string(56, '-') << "\n";
   printRow(out, "overall", v.report.overall);
@@ -102,13 +102,15 @@ void printEvaluation(const EvaluationView& v, bool json, const std::string& plot
 int runEvaluate(const EvaluateArgs& args, std::ostream& out, std::ostream& err) {
   return guardCommand(err, [&]() -> int {
     const Dataset ds = readDataset(args.dataset, args.labels);
-    const SpectrumCache cache(args.no_cache ? ""
+    const SpectrumCache cache(args.no_cache            ? ""
                               : args.cache_dir.empty() ? SpectrumCache::defaultDir()
                                                        : args.cache_dir);
     const ProgressBar bar(args.progress);
     ProgressFn progress;
     if (bar.enabled())
-      progress = [&](const std::string& stage, int done, int total) { bar.show(stage, done, total); };
+      progress = [&](const std::string& stage, int done, int total) {
+        bar.show(stage, done, total);
+      };
     const EvaluationResult r = evaluateDataset(ds, args.options, cache, progress);
     EvaluationView view;
     view.title = ds.root + ": " + std::to_string(r.shapes) + " shapes, " +
@@ -123,8 +125,10 @@ int runEvaluate(const EvaluateArgs& args, std::ostream& out, std::ostream& err) 
                     {"vocabulary_s", r.vocabulary.s},
                     {"vocabulary_samples", r.vocabulary.samples}};
     for (size_t c = 0; c < r.vocabulary.channels.size(); ++c)  // fused: each channel's weight
-      view.numbers.emplace_back("channel_weight_" + std::to_string(c), r.vocabulary.channels[c].weight);
-    view.footer = " (cache hits " + std::to_string(r.cache_hits) + "/" + std::to_string(r.shapes) + ")";
+      view.numbers.emplace_back("channel_weight_" + std::to_string(c),
+                                r.vocabulary.channels[c].weight);
+    view.footer =
+        " (cache hits " + std::to_string(r.cache_hits) + "/" + std::to_string(r.shapes) + ")";
     printEvaluation(view, args.json, args.plot_svg, out);
     return 0;
   });

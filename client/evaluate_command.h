@@ -16,13 +16,13 @@ namespace shape {
 
 struct EvaluateArgs {
   std::string dataset;
-  std::string labels;      // explicit labels.tsv / .cla (else found in the folder)
+  std::string labels;  // explicit labels.tsv / .cla (else found in the folder)
   RetrievalOptions options;
-  std::string cache_dir;   // "" = SpectrumCache::defaultDir()
+  std::string cache_dir;  // "" = SpectrumCache::defaultDir()
   bool no_cache = false;
   bool json = false;
-  std::string plot_svg;    // write the precision-recall curve here when non-empty
-  bool progress = true;    // a progress bar on stderr when it is a terminal
+  std::string plot_svg;  // write the precision-recall curve here when non-empty
+  bool progress = true;  // a progress bar on stderr when it is a terminal
 };
 
 // What the table and JSON of an evaluation show, local or through the server.
@@ -33,7 +33,7 @@ struct EvaluationView {
   RetrievalReport report;
   std::map<std::string, double> seconds;
   std::vector<std::pair<std::string, double>> numbers;  // extra JSON fields
-  std::string footer;   // appended to the seconds line
+  std::string footer;                                   // appended to the seconds line
 };
 
 // The table (or one JSON object) on out, and the PR curve SVG when plot_svg is non-empty.

@@ -10,11 +10,11 @@
 #include <ostream>
 #include <sstream>
 
+#include "command_util.h"
 #include "connection.h"
 #include "mesh/prepare_mesh.h"
 #include "mesh/write_mesh.h"
 #include "spectral/eigenbasis.h"
-#include "command_util.h"
 #include "util/error.h"
 #include "util/timer.h"
 
@@ -56,10 +56,10 @@ Colors heat(const Eigen::VectorXd& d) {
 }
 
 Eigen::Matrix<unsigned char, 1, 3> paletteColor(int i) {
-  static const unsigned char p[12][3] = {{228, 26, 28},  {55, 126, 184}, {77, 175, 74},
-                                         {152, 78, 163}, {255, 127, 0},  {255, 255, 51},
+  static const unsigned char p[12][3] = {{228, 26, 28},  {55, 126, 184},  {77, 175, 74},
+                                         {152, 78, 163}, {255, 127, 0},   {255, 255, 51},
                                          {166, 86, 40},  {247, 129, 191}, {153, 153, 153},
-                                         {27, 158, 119}, {217, 95, 2},   {117, 112, 179}};
+                                         {27, 158, 119}, {217, 95, 2},    {117, 112, 179}};
   const int k = ((i % 12) + 12) % 12;
   return {p[k][0], p[k][1], p[k][2]};
 }
@@ -95,7 +95,8 @@ int runRegister(const std::string& mesh, int vertex, int top, const FsgArgs& arg
         writeMesh(path, l.mesh.mesh, &c);
         written.push_back(path);
       }
-    nlohmann::json j = {{"mesh", mesh}, {"vertex", vertex}, {"vertices", l.mesh.mesh.numVertices()}};
+    nlohmann::json j = {
+        {"mesh", mesh}, {"vertex", vertex}, {"vertices", l.mesh.mesh.numVertices()}};
     for (const ScaleRegistration& sc : r.scales) {
       nlohmann::json list = nlohmann::json::array();
       for (const VertexDistance& m : sc.most_similar)
@@ -161,8 +162,8 @@ int runCorrespond(const std::string& mesh_a, const std::string& mesh_b, int poin
     }
     out << r.matches.size() << " points of " << mesh_a << " matched on " << mesh_b << "\n";
     for (const auto& m : j["matches"])
-      out << "  " << m["a"].get<int>() << " -> " << m["b"].get<int>() << "  (" << std::setprecision(4)
-          << m["distance"].get<double>() << ")\n";
+      out << "  " << m["a"].get<int>() << " -> " << m["b"].get<int>() << "  ("
+          << std::setprecision(4) << m["distance"].get<double>() << ")\n";
     for (const auto& w : written) out << "wrote " << w << "\n";
     return 0;
   });
@@ -179,7 +180,9 @@ int runSegment(const std::string& mesh, const SegmentOptions& so, const FsgArgs&
       writeMesh(args.out, l.mesh.mesh, &c);
     }
     if (args.json) {
-      out << nlohmann::json{{"mesh", mesh}, {"k", so.k}, {"labels", r.input_labels},
+      out << nlohmann::json{{"mesh", mesh},
+                            {"k", so.k},
+                            {"labels", r.input_labels},
                             {"sizes", r.sizes}}
                  .dump()
           << "\n";

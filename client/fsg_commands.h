@@ -14,10 +14,10 @@
 namespace shape {
 
 struct FsgArgs {
-  FsgOptions fsg;          // scales etc.
-  int eigenpairs = 100;    // k of the eigenbasis (capped at #V - 1)
+  FsgOptions fsg;        // scales etc.
+  int eigenpairs = 100;  // k of the eigenbasis (capped at #V - 1)
   bool json = false;
-  std::string out;         // PLY output (see each command)
+  std::string out;  // PLY output (see each command)
 };
 
 // Every vertex's descriptor distance to `vertex` at each scale; --json lists the `top` most
