@@ -20,14 +20,17 @@ int main(int argc, char** argv) {
   std::vector<double> scales = {0.05, 0.25};
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string f = argv[i], v = argv[i + 1];
-    if (f == "--side") side = std::atoi(v.c_str());
-    else if (f == "--eigenpairs") k = std::atoi(v.c_str());
+    if (f == "--side")
+      side = std::atoi(v.c_str());
+    else if (f == "--eigenpairs")
+      k = std::atoi(v.c_str());
     else if (f == "--scales") {
       scales.clear();
       std::stringstream s(v);
       for (std::string x; std::getline(s, x, ',');) scales.push_back(std::atof(x.c_str()));
     } else {
-      std::fprintf(stderr, "usage: shape-bench-fsg [--side 100] [--eigenpairs 100] [--scales 0.05,0.25]\n");
+      std::fprintf(stderr,
+                   "usage: shape-bench-fsg [--side 100] [--eigenpairs 100] [--scales 0.05,0.25]\n");
       return 2;
     }
   }
@@ -43,8 +46,8 @@ int main(int argc, char** argv) {
     o.scales = {s};
     w.lap();
     const Eigen::MatrixXd d = shape::fsgDescriptor(basis, o);
-    std::printf("FSG, one scale %.3g: %.2f s (%ld x %ld)\n", s, w.lap(), static_cast<long>(d.rows()),
-                static_cast<long>(d.cols()));
+    std::printf("FSG, one scale %.3g: %.2f s (%ld x %ld)\n", s, w.lap(),
+                static_cast<long>(d.rows()), static_cast<long>(d.cols()));
   }
   shape::FsgOptions o;
   o.scales = scales;

@@ -52,7 +52,8 @@ struct Served {
     b.SetMaxReceiveMessageSize(64 << 20);
     server = b.BuildAndStart();
     address = "127.0.0.1:" + std::to_string(port);
-    stub = ShapeRetrieval::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+    stub =
+        ShapeRetrieval::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
   }
   ~Served() {
     server->Shutdown();
@@ -109,16 +110,17 @@ void queryLatencies(Served& s, const std::vector<int64_t>& ids,
     timed(req, &by_mesh);
   }
   const Latency a = summarize(by_id), b = summarize(by_mesh);
-  std::printf("%-28s by id   p50 %7.2f ms  p99 %7.2f ms  mean %7.2f ms  (%d queries, %d scored exactly)\n",
-              label.c_str(), a.p50, a.p99, a.mean, queries, candidates);
+  std::printf(
+      "%-28s by id   p50 %7.2f ms  p99 %7.2f ms  mean %7.2f ms  (%d queries, %d scored exactly)\n",
+      label.c_str(), a.p50, a.p99, a.mean, queries, candidates);
   std::printf("%-28s by mesh p50 %7.2f ms  p99 %7.2f ms  mean %7.2f ms  (%d queries)\n",
               label.c_str(), b.p50, b.p99, b.mean, mesh_queries);
 }
 
 // Query-by-id latencies while `heavy` client threads keep sending queries by mesh (more
 // than the server's slots and queue, so some are refused as busy).
-void underLoad(Served& s, const std::vector<int64_t>& ids, const std::string& big_mesh,
-               int queries, int heavy) {
+void underLoad(Served& s, const std::vector<int64_t>& ids, const std::string& big_mesh, int queries,
+               int heavy) {
   std::atomic<bool> stop{false};
   std::atomic<int> served{0}, refused{0};
   std::vector<std::thread> load;
@@ -155,10 +157,11 @@ void underLoad(Served& s, const std::vector<int64_t>& ids, const std::string& bi
   stop = true;
   for (auto& t : load) t.join();
   const Latency l = summarize(ms);
-  std::printf("under load (%d heavy clients, %d slots + %d queued): by id p50 %7.2f ms  p99 %7.2f ms"
-              "  (%d queries; %d heavy served, %d refused busy)\n",
-              heavy, s.service->admission().slots(), s.service->admission().queue(), l.p50, l.p99,
-              queries, served.load(), refused.load());
+  std::printf(
+      "under load (%d heavy clients, %d slots + %d queued): by id p50 %7.2f ms  p99 %7.2f ms"
+      "  (%d queries; %d heavy served, %d refused busy)\n",
+      heavy, s.service->admission().slots(), s.service->admission().queue(), l.p50, l.p99, queries,
+      served.load(), refused.load());
 }
 
 }  // namespace
@@ -166,7 +169,8 @@ void underLoad(Served& s, const std::vector<int64_t>& ids, const std::string& bi
 int main(int argc, char** argv) {
   if (argc < 2 || std::string(argv[1]) == "--help") {
     std::cerr << "usage: shape-bench-service DATASET [--jobs 2] [--total 100000] [--queries 1000]"
-                 " [--mesh-queries 200] [--index auto|kdtree|kmeans] [--checks N] [--candidates N] [--expand M]\n"
+                 " [--mesh-queries 200] [--index auto|kdtree|kmeans] [--checks N] [--candidates N] "
+                 "[--expand M]\n"
                  "       [--descriptor sgws|sgws+sihks|...]\n";
     return 2;
   }
@@ -175,15 +179,24 @@ int main(int argc, char** argv) {
   shape::CollectionOptions options;
   for (int i = 2; i + 1 < argc; i += 2) {
     const std::string f = argv[i], v = argv[i + 1];
-    if (f == "--jobs") jobs = std::stoi(v);
-    else if (f == "--total") total = std::stoi(v);
-    else if (f == "--queries") queries = std::stoi(v);
-    else if (f == "--mesh-queries") mesh_queries = std::stoi(v);
-    else if (f == "--index") options.index.kind = shape::parseIndexKind(v);
-    else if (f == "--checks") options.index.checks = std::stoi(v);
-    else if (f == "--candidates") options.candidates = std::stoi(v);
-    else if (f == "--expand") options.pipeline.query_expansion = std::stoi(v);
-    else if (f == "--descriptor") shape::setDescriptorChannels(options.pipeline, v);
+    if (f == "--jobs")
+      jobs = std::stoi(v);
+    else if (f == "--total")
+      total = std::stoi(v);
+    else if (f == "--queries")
+      queries = std::stoi(v);
+    else if (f == "--mesh-queries")
+      mesh_queries = std::stoi(v);
+    else if (f == "--index")
+      options.index.kind = shape::parseIndexKind(v);
+    else if (f == "--checks")
+      options.index.checks = std::stoi(v);
+    else if (f == "--candidates")
+      options.candidates = std::stoi(v);
+    else if (f == "--expand")
+      options.pipeline.query_expansion = std::stoi(v);
+    else if (f == "--descriptor")
+      shape::setDescriptorChannels(options.pipeline, v);
     else {
       std::cerr << "unknown flag " << f << "\n";
       return 2;
@@ -195,7 +208,8 @@ int main(int argc, char** argv) {
     fs::create_directories(dir);
     const std::string db = (dir / "bench.db").string();
     std::vector<std::string> meshes;
-    for (const auto& item : ds.items) meshes.push_back(shape::readFileBytes(item.path, "mesh file"));
+    for (const auto& item : ds.items)
+      meshes.push_back(shape::readFileBytes(item.path, "mesh file"));
     std::vector<int64_t> ids(ds.items.size());
     std::printf("machine: %u hardware threads\n", std::thread::hardware_concurrency());
     {
@@ -223,12 +237,14 @@ int main(int argc, char** argv) {
         });
       for (auto& t : threads) t.join();
       const double secs = w.lap();
-      std::printf("bulk ingest: %zu shapes in %.2f s = %.1f shapes/s (%d client streams, %d failed)\n",
-                  ds.items.size(), secs, ds.items.size() / secs, jobs, failed.load());
+      std::printf(
+          "bulk ingest: %zu shapes in %.2f s = %.1f shapes/s (%d client streams, %d failed)\n",
+          ds.items.size(), secs, ds.items.size() / secs, jobs, failed.load());
       shape::v1::TrainReply tr;
       auto c = context(600);
       s.stub->TrainVocabulary(c.get(), shape::v1::TrainRequest(), &tr);
-      std::printf("train: %.2f s (vocabulary %lld)\n", w.lap(), static_cast<long long>(tr.vocabulary().id()));
+      std::printf("train: %.2f s (vocabulary %lld)\n", w.lap(),
+                  static_cast<long long>(tr.vocabulary().id()));
       queryLatencies(s, ids, meshes, queries, mesh_queries,
                      std::to_string(ds.items.size()) + " shapes, " + s.collection->stats().index);
       const std::string& big = *std::max_element(

@@ -1,6 +1,7 @@
 // shape-bench-spectral: times load, operator assembly, the eigen-solve and SGWS on tori of
 // about 250, 2,000, 10,000 and 50,000 vertices (or the sizes given), and reports peak memory.
-// Usage: shape-bench-spectral [--k 150] [--sizes 256,2025,10000,50176] [--repeat 3] [--ncv N] [--profile]
+// Usage: shape-bench-spectral [--k 150] [--sizes 256,2025,10000,50176] [--repeat 3] [--ncv N]
+// [--profile]
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -55,14 +56,22 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (a == "--k") k = std::stoi(next());
-    else if (a == "--repeat") repeat = std::stoi(next());
-    else if (a == "--ncv") ncv = std::stoi(next());
-    else if (a == "--spectra") spectra = true;
-    else if (a == "--profile") profile = true;
-    else if (a == "--block") block = std::stoi(next());
-    else if (a == "--slices") slices = std::stoi(next());
-    else if (a == "--tol") tol = std::stod(next());
+    if (a == "--k")
+      k = std::stoi(next());
+    else if (a == "--repeat")
+      repeat = std::stoi(next());
+    else if (a == "--ncv")
+      ncv = std::stoi(next());
+    else if (a == "--spectra")
+      spectra = true;
+    else if (a == "--profile")
+      profile = true;
+    else if (a == "--block")
+      block = std::stoi(next());
+    else if (a == "--slices")
+      slices = std::stoi(next());
+    else if (a == "--tol")
+      tol = std::stod(next());
     else if (a == "--sizes") {
       sizes.clear();
       std::stringstream ss(next());
@@ -76,8 +85,8 @@ int main(int argc, char** argv) {
     }
   }
   std::printf("k = %d, best of %d runs, torus meshes written to OBJ and read back\n", k, repeat);
-  std::printf("%9s %9s %9s %11s %11s %9s %9s %10s %s\n", "vertices", "load_s", "ops_s",
-              "eigen_s", "sgws_s", "total_s", "solves", "peak_MiB", "solver");
+  std::printf("%9s %9s %9s %11s %11s %9s %9s %10s %s\n", "vertices", "load_s", "ops_s", "eigen_s",
+              "sgws_s", "total_s", "solves", "peak_MiB", "solver");
   for (int n : sizes) {
     const int side = std::max(3, static_cast<int>(std::lround(std::sqrt(double(n)))));
     const shape::Mesh tor = shape::torus(1.0, 0.35, side, side);
@@ -114,8 +123,8 @@ int main(int argc, char** argv) {
       best[3] = std::min(best[3], t3);
       if (d.rows() != tor.numVertices()) return 1;
     }
-    std::printf("%9d %9.4f %9.4f %11.4f %11.4f %9.4f %9d %10.1f %s\n", tor.numVertices(),
-                best[0], best[1], best[2], best[3], best[0] + best[1] + best[2] + best[3],
+    std::printf("%9d %9.4f %9.4f %11.4f %11.4f %9.4f %9d %10.1f %s\n", tor.numVertices(), best[0],
+                best[1], best[2], best[3], best[0] + best[1] + best[2] + best[3],
                 basis.operator_applications, peakRssMiB(), basis.method.c_str());
     std::fflush(stdout);
     std::filesystem::remove(path);

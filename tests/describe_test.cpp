@@ -60,8 +60,8 @@ TEST(Describe, TheBinaryRunsAndFailsCleanly) {
   writeMesh(dir.file("s.obj"), icosphere(2));
   test::writeText(dir.file("empty.off"), "");
   const std::string bin = SHAPE_CLIENT_BINARY;
-  const std::string ok = bin + " describe " + dir.file("s.obj") + " --k 20 --json > " +
-                         dir.file("out.json") + " 2>&1";
+  const std::string ok =
+      bin + " describe " + dir.file("s.obj") + " --k 20 --json > " + dir.file("out.json") + " 2>&1";
   ASSERT_EQ(std::system(ok.c_str()), 0);
   std::ifstream in(dir.file("out.json"));
   const nlohmann::json j = nlohmann::json::parse(in);
@@ -72,7 +72,8 @@ TEST(Describe, TheBinaryRunsAndFailsCleanly) {
   std::stringstream es;
   es << e.rdbuf();
   EXPECT_NE(es.str().find("empty"), std::string::npos) << es.str();
-  const std::string unknown = bin + " describe " + dir.file("s.obj") + " --descriptor nope > /dev/null 2>&1";
+  const std::string unknown =
+      bin + " describe " + dir.file("s.obj") + " --descriptor nope > /dev/null 2>&1";
   EXPECT_NE(std::system(unknown.c_str()), 0);
 }
 

@@ -75,8 +75,8 @@ Mesh bumpySphere() {
   Mesh m = icosphere(3);
   for (int v = 0; v < m.numVertices(); ++v) {
     const Eigen::RowVector3d p = m.V.row(v);
-    const double r = 1 + 0.15 * std::sin(3 * p.x() + 1) * std::cos(2 * p.y()) + 0.1 * p.z() * p.z() +
-                     0.05 * p.x();
+    const double r = 1 + 0.15 * std::sin(3 * p.x() + 1) * std::cos(2 * p.y()) +
+                     0.1 * p.z() * p.z() + 0.05 * p.x();
     m.V.row(v) = r * p;
   }
   return m;
@@ -92,8 +92,8 @@ TEST(Descriptors, InvariantToRigidMotionScaleAndVertexOrder) {
   eo.k = 100;
   const Eigenbasis b0 = computeEigenbasis(prepareMesh(base).mesh, eo);
   const Eigenbasis b1 = computeEigenbasis(prepareMesh(moved).mesh, eo);
-  for (DescriptorType t :
-       {DescriptorType::kSgws, DescriptorType::kHks, DescriptorType::kWks, DescriptorType::kSihks}) {
+  for (DescriptorType t : {DescriptorType::kSgws, DescriptorType::kHks, DescriptorType::kWks,
+                           DescriptorType::kSihks}) {
     SCOPED_TRACE(descriptorTypeName(t));
     DescriptorOptions o;
     o.type = t;

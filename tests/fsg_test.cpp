@@ -29,8 +29,8 @@ Mesh bumpyCapsule(int nu, int nv) {
   struct Bump {
     double theta, z, height;
   };
-  const Bump bumps[] = {{0.0, 0.7, 0.25},  {1.2, -0.2, 0.18}, {-1.2, -0.2, 0.18},
-                        {2.6, 0.4, 0.12},  {-2.6, 0.4, 0.12}, {3.14159, -0.8, 0.2}};
+  const Bump bumps[] = {{0.0, 0.7, 0.25}, {1.2, -0.2, 0.18}, {-1.2, -0.2, 0.18},
+                        {2.6, 0.4, 0.12}, {-2.6, 0.4, 0.12}, {3.14159, -0.8, 0.2}};
   for (int v = 0; v < m.numVertices(); ++v) {
     const double x = m.V(v, 0), y = m.V(v, 1), z = m.V(v, 2);
     const double r = std::hypot(x, y), theta = std::atan2(y, x);
@@ -153,9 +153,8 @@ TEST(Fsg, InvariantUnderRigidMotionScaleAndVertexOrder) {
   const Mesh base = bumpyCapsule(22, 36);
   const Described a = describeMesh(base);
   const std::vector<int> perm = test::randomPermutation(base.numVertices(), 5);
-  const Mesh moved = test::permuted(test::rigidScaled(base, test::randomRotation(3), 37.5,
-                                                      Eigen::Vector3d(1, -2, 3)),
-                                    perm);
+  const Mesh moved = test::permuted(
+      test::rigidScaled(base, test::randomRotation(3), 37.5, Eigen::Vector3d(1, -2, 3)), perm);
   const Described b = describeMesh(moved);
   int close = 0;
   double worst = 0;
@@ -240,8 +239,10 @@ TEST(Fsg, CorrespondenceBetweenPosesAndConsistentSegments) {
   int correct = 0, mirrored = 0;
   for (const auto& m : matches) {
     const Eigen::VectorXd g = edgeGeodesic(a.pm.mesh, m.b);
-    if (g[m.a] <= tol) ++correct;
-    else if (g[mirror(m.a)] <= tol) ++mirrored;
+    if (g[m.a] <= tol)
+      ++correct;
+    else if (g[mirror(m.a)] <= tol)
+      ++mirrored;
   }
   std::cout << "correspondences within 0.05 sqrt(area): " << correct << " / 50, mirror-symmetric "
             << mirrored << ", wrong " << 50 - correct - mirrored << "\n";

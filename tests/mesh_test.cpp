@@ -86,8 +86,8 @@ TEST(MeshInput, EveryFormatReadsTheSameTorus) {
     for (int f = 0; f < t.numFaces(); ++f) {
       o << "facet normal 0 0 0\nouter loop\n";
       for (int c = 0; c < 3; ++c)
-        o << "vertex " << t.V(t.F(f, c), 0) << ' ' << t.V(t.F(f, c), 1) << ' '
-          << t.V(t.F(f, c), 2) << "\n";
+        o << "vertex " << t.V(t.F(f, c), 0) << ' ' << t.V(t.F(f, c), 1) << ' ' << t.V(t.F(f, c), 2)
+          << "\n";
       o << "endloop\nendfacet\n";
     }
     o << "endsolid t\n";
@@ -115,7 +115,8 @@ TEST(MeshInput, BytesWithoutFormatAreDetected) {
 
 TEST(MeshInput, PolygonsAreTriangulated) {
   TempDir dir("poly");
-  writeText(dir.file("quad.off"), "OFF\n5 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n0.5 2 0\n4 0 1 2 3\n3 3 2 4\n");
+  writeText(dir.file("quad.off"),
+            "OFF\n5 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n0.5 2 0\n4 0 1 2 3\n3 3 2 4\n");
   const PreparedMesh p = loadMesh(dir.file("quad.off"));
   EXPECT_EQ(p.mesh.numFaces(), 3);
   EXPECT_EQ(p.read.polygons_triangulated, 1);

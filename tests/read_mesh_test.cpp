@@ -105,8 +105,7 @@ TEST(ReadMeshHostile, OffCountsThatOverflowAreRejected) {
   for (const char* counts : {"9223372036854775808 1 0", "18446744073709551615 1 0",
                              "18446744073709551616 18446744073709551616 0",
                              "99999999999999999999999999999 3 0", "3 9223372036854775807 0"})
-    EXPECT_EQ(errorOf(std::string("OFF\n") + counts + "\n0 0 0\n", "off"),
-              ErrorCode::kInvalidMesh)
+    EXPECT_EQ(errorOf(std::string("OFF\n") + counts + "\n0 0 0\n", "off"), ErrorCode::kInvalidMesh)
         << counts;
   // Counts the bytes could hold but above the limits are a size refusal, from the header.
   ReadLimits small;
@@ -160,9 +159,10 @@ TEST(ReadMeshHostile, PlyCountsThatOverflowAreRejected) {
         << count;
   ReadLimits small;
   small.max_vertices = 2;
-  EXPECT_EQ(errorOf(std::string("ply\nformat ascii 1.0\nelement vertex 3") + tail + "1 0 0\n0 1 0\n",
-                    "ply", nullptr, small),
-            ErrorCode::kResourceExhausted);
+  EXPECT_EQ(
+      errorOf(std::string("ply\nformat ascii 1.0\nelement vertex 3") + tail + "1 0 0\n0 1 0\n",
+              "ply", nullptr, small),
+      ErrorCode::kResourceExhausted);
   expectError("ply\nformat ascii 1.0\nelement vertex -1" + tail, "ply", ErrorCode::kInvalidMesh,
               "negative");
   // An element that is skipped still has its count checked against the bytes.

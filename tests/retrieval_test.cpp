@@ -12,9 +12,9 @@
 #include "mesh/primitives.h"
 #include "mesh/write_mesh.h"
 #include "retrieval/dataset.h"
-#include "retrieval/measures.h"
 #include "retrieval/evaluate_dataset.h"
 #include "retrieval/features.h"
+#include "retrieval/measures.h"
 #include "retrieval/options.h"
 #include "retrieval/query_expansion.h"
 #include "retrieval/training.h"
@@ -55,9 +55,9 @@ TEST(Measures, KnownPermutation) {
   EXPECT_NEAR(s.st, 1.0, 1e-12);
   EXPECT_NEAR(s.dcg, 0.7338381, 1e-6);
   const auto pr = precisionAtRecall(rel, 3);
-  EXPECT_NEAR(pr[0], 0.5, 1e-12);    // recall 0.05 needs 1 hit
-  EXPECT_NEAR(pr[12], 0.5, 1e-12);   // recall 0.65 needs 2 hits: rank 4
-  EXPECT_NEAR(pr[19], 0.6, 1e-12);   // recall 1.0: rank 5
+  EXPECT_NEAR(pr[0], 0.5, 1e-12);   // recall 0.05 needs 1 hit
+  EXPECT_NEAR(pr[12], 0.5, 1e-12);  // recall 0.65 needs 2 hits: rank 4
+  EXPECT_NEAR(pr[19], 0.6, 1e-12);  // recall 1.0: rank 5
 }
 
 TEST(Measures, RankingExcludesQueryAndBreaksTiesByIndex) {
@@ -85,7 +85,8 @@ TEST(Pyramid, FlippingPhi2LeavesEveryDistanceUnchanged) {
   const Eigen::VectorXd A = buildPyramid(ca, pa, L), B = buildPyramid(cb, pb, L),
                         Bf = buildPyramid(cb, -pb, L);
   EXPECT_GT((B - Bf).norm(), 1e-3);  // the flip does change the vector itself
-  for (HistogramDistance m : {HistogramDistance::kL1, HistogramDistance::kL2, HistogramDistance::kChi2}) {
+  for (HistogramDistance m :
+       {HistogramDistance::kL1, HistogramDistance::kL2, HistogramDistance::kChi2}) {
     PyramidOptions o;
     o.levels = L;
     o.distance = m;
@@ -182,7 +183,8 @@ TEST(Vocabulary, FusedChannelsAreTrainedAndCodedOnTheirOwnColumns) {
   EXPECT_EQ(v.words.block(4, 3, 4, 2), alone.words);
   EXPECT_DOUBLE_EQ(v.channels[1].s, alone.s);
   const Eigen::MatrixXd codes = encode(desc[0], v, Coding::kSoft);
-  EXPECT_LT((codes.rightCols(4) - encode(desc[0].rightCols(2), alone, Coding::kSoft)).norm(), 1e-12);
+  EXPECT_LT((codes.rightCols(4) - encode(desc[0].rightCols(2), alone, Coding::kSoft)).norm(),
+            1e-12);
   EXPECT_THROW(trainVocabulary(desc, o, {3, 3}), Error);  // channels wider than the descriptor
   // Channels survive the file and their text form; malformed text is refused.
   Vocabulary w = v;
@@ -235,10 +237,7 @@ TEST(Pyramid, FusedChannelsAddTheirWeightedDistancesAndFlipTogether) {
 TEST(Retrieval, QueryExpansionAveragesTheNearestNeighboursRows) {
   // Four shapes; 0's nearest is 1, 1's is 0, 2's is 3, 3's is 2 (D(2,3) = 1 < D(2,1) = 4).
   Eigen::MatrixXd D(4, 4);
-  D << 0, 1, 5, 6,
-       1, 0, 4, 7,
-       5, 4, 0, 1,
-       6, 7, 1, 0;
+  D << 0, 1, 5, 6, 1, 0, 4, 7, 5, 4, 0, 1, 6, 7, 1, 0;
   EXPECT_EQ(expandQueries(D, 0), D);
   const Eigen::MatrixXd E = expandQueries(D, 1);
   // Row 0: (D(0,·) + D(1,·)) / 2 = (0.5, 0.5, 4.5, 6.5), diagonal 0.

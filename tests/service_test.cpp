@@ -1,5 +1,6 @@
 // The service end to end on loopback: the real shape-server binary started by the test,
 // driven through the generated stub and through the shape-client binary.
+#include <fcntl.h>
 #include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
@@ -10,8 +11,6 @@
 
 #include <atomic>
 #include <chrono>
-#include <fcntl.h>
-
 #include <filesystem>
 #include <fstream>
 #include <future>
@@ -23,9 +22,9 @@
 
 #include "mesh/primitives.h"
 #include "mesh/write_mesh.h"
+#include "server_util.h"
 #include "shape_retrieval.grpc.pb.h"
 #include "store/store.h"
-#include "server_util.h"
 #include "test_util.h"
 
 extern char** environ;
@@ -54,7 +53,8 @@ TEST(Service, IngestTrainQueryDeleteAndRestart) {
     for (int i = 0; i < 12; ++i) {
       v1::IngestReply r;
       const std::string name = "T" + std::to_string(i) + ".off";
-      const grpc::Status s = ingest(stub, name, readAll(dir.file(name)), "class" + std::to_string(i / 4), &r);
+      const grpc::Status s =
+          ingest(stub, name, readAll(dir.file(name)), "class" + std::to_string(i / 4), &r);
       ASSERT_TRUE(s.ok()) << s.error_message();
       EXPECT_FALSE(r.duplicate());
       EXPECT_GT(r.vertices(), 100);
@@ -146,8 +146,8 @@ TEST(Service, BadInputGetsTheRightCodeAndChangesNothing) {
   test::TempDir dir("bad");
   const std::string db = dir.file("bad.db");
   test::writeText(dir.file("token"), "s3cret\n");
-  ServerProcess server(db, {"--token-file", dir.file("token"), "--max-mesh-mb", "1",
-                            "--max-vertices", "2000"});
+  ServerProcess server(
+      db, {"--token-file", dir.file("token"), "--max-mesh-mb", "1", "--max-vertices", "2000"});
   auto& stub = server.stub();
   const std::string token = "s3cret";
   v1::IngestReply r;
@@ -308,8 +308,9 @@ TEST(Service, EightConcurrentClientsOfAHundredQueries) {
   std::vector<int64_t> ids;
   for (int i = 0; i < 30; ++i) {
     v1::IngestReply r;
-    ASSERT_TRUE(ingest(server.stub(), "t" + std::to_string(i), torusOff(12 + i, 8 + i % 5, 0.2 + 0.01 * i),
-                       i % 2 ? "odd" : "even", &r).ok());
+    ASSERT_TRUE(ingest(server.stub(), "t" + std::to_string(i),
+                       torusOff(12 + i, 8 + i % 5, 0.2 + 0.01 * i), i % 2 ? "odd" : "even", &r)
+                    .ok());
     ids.push_back(r.id());
   }
   v1::TrainReply tr;
@@ -402,7 +403,9 @@ TEST(Service, EvaluateThroughTheServerEqualsEvaluateLocal) {
             0)
       << out;
   const auto remote = nlohmann::json::parse(out);
-  ASSERT_EQ(runClient("evaluate " + dir.path().string() + " --local --no-cache --vocab 16 --json", &out), 0)
+  ASSERT_EQ(
+      runClient("evaluate " + dir.path().string() + " --local --no-cache --vocab 16 --json", &out),
+      0)
       << out;
   const auto local = nlohmann::json::parse(out);
   for (const char* k : {"NN", "FT", "ST", "E", "DCG"})
@@ -421,7 +424,8 @@ TEST(Service, EvaluateThroughTheServerEqualsEvaluateLocal) {
   // The CLI's other commands, with their JSON.
   ASSERT_EQ(runClient("--server " + server.address() + " stats --json", &out), 0) << out;
   EXPECT_EQ(nlohmann::json::parse(out)["shapes"], 12);
-  ASSERT_EQ(runClient("--server " + server.address() + " query --id 1 -k 3 --json", &out), 0) << out;
+  ASSERT_EQ(runClient("--server " + server.address() + " query --id 1 -k 3 --json", &out), 0)
+      << out;
   EXPECT_EQ(nlohmann::json::parse(out)["matches"].size(), 3u);
   EXPECT_EQ(runClient("--server " + server.address() + " get 999", &out), 1);
   EXPECT_NE(out.find("NOT_FOUND"), std::string::npos) << out;
@@ -440,9 +444,10 @@ TEST(Service, TlsAndTokenThroughTheClient) {
     GTEST_SKIP() << "openssl is not installed (scripts/install-deps.sh installs it)";
   test::TempDir dir("tls");
   const std::string cert = dir.file("cert.pem"), key = dir.file("key.pem");
-  const std::string gen = "openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=localhost "
-                          "-addext subjectAltName=IP:127.0.0.1,DNS:localhost -keyout " + key +
-                          " -out " + cert + " > /dev/null 2>&1";
+  const std::string gen =
+      "openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=localhost "
+      "-addext subjectAltName=IP:127.0.0.1,DNS:localhost -keyout " +
+      key + " -out " + cert + " > /dev/null 2>&1";
   ASSERT_EQ(std::system(gen.c_str()), 0);
   test::writeText(dir.file("token"), "tok\n");
   writeMesh(dir.file("a.off"), torus(1.0, 0.3, 14, 8));
@@ -458,7 +463,8 @@ TEST(Service, TlsAndTokenThroughTheClient) {
   // Writes need the token.
   EXPECT_EQ(runClient(base + "--tls-ca " + cert + " ingest " + dir.file("a.off"), &out), 1);
   EXPECT_NE(out.find("UNAUTHENTICATED"), std::string::npos) << out;
-  ASSERT_EQ(runClient(base + "--tls-ca " + cert + " --token tok ingest " + dir.file("a.off"), &out), 0)
+  ASSERT_EQ(runClient(base + "--tls-ca " + cert + " --token tok ingest " + dir.file("a.off"), &out),
+            0)
       << out;
   ASSERT_EQ(runClient(base + "--tls-ca " + cert + " stats --json", &out), 0) << out;
   EXPECT_EQ(nlohmann::json::parse(out)["shapes"], 1);
@@ -476,21 +482,28 @@ TEST(Service, FsgCommandsLocallyAndOnStoredShapesAgree) {
   const std::string srv = "--server " + server.address() + " ";
   std::string local, remote;
 
-  ASSERT_EQ(runClient("register " + a + " --vertex 7 --top 5 --json --out " + dir.file("r.ply"), &local), 0) << local;
-  ASSERT_EQ(runClient(srv + "register --id " + std::to_string(ra.id()) + " --vertex 7 --top 5 --json", &remote), 0)
+  ASSERT_EQ(
+      runClient("register " + a + " --vertex 7 --top 5 --json --out " + dir.file("r.ply"), &local),
+      0)
+      << local;
+  ASSERT_EQ(
+      runClient(srv + "register --id " + std::to_string(ra.id()) + " --vertex 7 --top 5 --json",
+                &remote),
+      0)
       << remote;
   const auto jl = nlohmann::json::parse(local), jr = nlohmann::json::parse(remote);
   ASSERT_EQ(jl["scales"].size(), 2u);
   for (int s = 0; s < 2; ++s)
     for (int r = 0; r < 5; ++r)
-      EXPECT_EQ(jl["scales"][s]["most_similar"][r]["vertex"], jr["scales"][s]["most_similar"][r]["vertex"]);
+      EXPECT_EQ(jl["scales"][s]["most_similar"][r]["vertex"],
+                jr["scales"][s]["most_similar"][r]["vertex"]);
   EXPECT_EQ(jl["scales"][0]["most_similar"][0]["vertex"], 7);  // itself first
   EXPECT_TRUE(std::filesystem::exists(dir.file("r.0.05.ply")));
   EXPECT_TRUE(std::filesystem::exists(dir.file("r.0.25.ply")));
 
   ASSERT_EQ(runClient("correspond " + a + " " + b + " --points 10 --json", &local), 0) << local;
-  ASSERT_EQ(runClient(srv + "correspond --ids " + std::to_string(ra.id()) + " " + std::to_string(rb.id()) +
-                          " --points 10 --json",
+  ASSERT_EQ(runClient(srv + "correspond --ids " + std::to_string(ra.id()) + " " +
+                          std::to_string(rb.id()) + " --points 10 --json",
                       &remote),
             0)
       << remote;
@@ -503,7 +516,9 @@ TEST(Service, FsgCommandsLocallyAndOnStoredShapesAgree) {
   }
 
   ASSERT_EQ(runClient("segment " + a + " --k 5 --json", &local), 0) << local;
-  ASSERT_EQ(runClient(srv + "segment --id " + std::to_string(ra.id()) + " --k 5 --json", &remote), 0) << remote;
+  ASSERT_EQ(runClient(srv + "segment --id " + std::to_string(ra.id()) + " --k 5 --json", &remote),
+            0)
+      << remote;
   const auto sl = nlohmann::json::parse(local), sr = nlohmann::json::parse(remote);
   EXPECT_EQ(sl["labels"], sr["labels"]);
   EXPECT_EQ(sl["sizes"].size(), 5u);
@@ -539,8 +554,9 @@ TEST(Service, ADatabaseKeepsTheDescriptorsItWasMadeWith) {
   }
   // The default (sgws+sihks) refuses it, naming both, and leaves it as it was.
   const std::string log = dir.file("refused.log");
-  const int rc = std::system((std::string(SHAPE_SERVER_BINARY) + " --db " + db +
-                              " --listen 127.0.0.1:0 2> " + log).c_str());
+  const int rc = std::system(
+      (std::string(SHAPE_SERVER_BINARY) + " --db " + db + " --listen 127.0.0.1:0 2> " + log)
+          .c_str());
   EXPECT_NE(WEXITSTATUS(rc), 0);
   const std::string err = readAll(log);
   EXPECT_NE(err.find("descriptor=sgws "), std::string::npos) << err;

@@ -22,8 +22,8 @@
 namespace shape {
 namespace {
 
-using test::fired;
 using test::disjointUnion;
+using test::fired;
 using test::thrownCode;
 
 Mesh unitArea(Mesh m) {
@@ -132,7 +132,9 @@ TEST(Eigenbasis, TwoSlicesAgreeWithOneSolve) {
   EXPECT_LT((G - Eigen::MatrixXd::Identity(120, 120)).cwiseAbs().maxCoeff(), 1e-8);
   double worst = 0;
   for (int l = 0; l < 120; ++l)
-    worst = std::max(worst, (C * two.vectors.col(l) - two.values[l] * M.asDiagonal() * two.vectors.col(l)).norm());
+    worst = std::max(
+        worst,
+        (C * two.vectors.col(l) - two.values[l] * M.asDiagonal() * two.vectors.col(l)).norm());
   EXPECT_LT(worst, 1e-6);
 }
 

@@ -1,5 +1,7 @@
 // The SQLite store and the candidate index: round trips, migrations, transactions, corrupt
 // files, and the approximate index's recall against brute force.
+#include "store/store.h"
+
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
@@ -8,7 +10,6 @@
 #include <set>
 
 #include "index/index.h"
-#include "store/store.h"
 #include "test_util.h"
 #include "util/error.h"
 
@@ -113,8 +114,8 @@ TEST(Store, ShapesRoundTripWithFeaturesPagingAndCascadingDelete) {
 TEST(Store, VocabulariesAreVersionedAndAFailedWriteLeavesNothing) {
   test::TempDir dir("vocab");
   Store store(dir.file("s.db"));
-  const int64_t a = store.insertShape(someShape("a.off", "x"), "A", someFeatures(5, 2, 1), 0,
-                                      nullptr, nullptr);
+  const int64_t a =
+      store.insertShape(someShape("a.off", "x"), "A", someFeatures(5, 2, 1), 0, nullptr, nullptr);
   const VocabularyRecord v = someVocabulary(4, 2);
   const int64_t v1 = store.insertVocabulary(v, {{a, Eigen::VectorXd::Constant(28, 0.5)}}, true);
   const int64_t v2 = store.insertVocabulary(v, {}, true);
@@ -150,7 +151,8 @@ TEST(Store, VocabulariesAreVersionedAndAFailedWriteLeavesNothing) {
   // A histogram for a shape that does not exist breaks a foreign key: the whole
   // vocabulary insert rolls back.
   const int before = store.countVocabularies();
-  EXPECT_THROW(store.insertVocabulary(v, {{a, Eigen::VectorXd::Ones(3)}, {9999, Eigen::VectorXd::Ones(3)}}, true),
+  EXPECT_THROW(store.insertVocabulary(
+                   v, {{a, Eigen::VectorXd::Ones(3)}, {9999, Eigen::VectorXd::Ones(3)}}, true),
                Error);
   EXPECT_EQ(store.countVocabularies(), before);
   EXPECT_EQ(store.activeVocabulary()->id, v1);
@@ -253,7 +255,8 @@ TEST(Index, OneLevelIndexDistanceIsTheFlipAwarePyramidDistance) {
   double best = 1e300;
   for (bool flip : {false, true}) {
     const Eigen::VectorXf b = indexVector(v[1].second, 8, p, flip);
-    best = std::min(best, vectorDistance(a.cast<double>(), b.cast<double>(), HistogramDistance::kChi2));
+    best = std::min(best,
+                    vectorDistance(a.cast<double>(), b.cast<double>(), HistogramDistance::kChi2));
   }
   EXPECT_NEAR(best, pyramidDistance(v[0].second, v[1].second, 8, p), 1e-5);
 }

@@ -6,9 +6,8 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
-#include <string>
-
 #include <sstream>
+#include <string>
 
 #include "mesh/mesh.h"
 #include "mesh/primitives.h"
@@ -36,8 +35,8 @@ class TempDir {
  public:
   explicit TempDir(const std::string& tag) {
     std::random_device rd;
-    path_ = std::filesystem::temp_directory_path() /
-            ("shape-test-" + tag + "-" + std::to_string(rd()));
+    path_ =
+        std::filesystem::temp_directory_path() / ("shape-test-" + tag + "-" + std::to_string(rd()));
     std::filesystem::create_directories(path_);
   }
   ~TempDir() {
@@ -76,7 +75,8 @@ inline Mesh permuted(const Mesh& m, const std::vector<int>& perm) {
   Mesh out = m;
   std::vector<int> inv(perm.size());
   for (size_t i = 0; i < perm.size(); ++i) inv[perm[i]] = static_cast<int>(i);
-  for (size_t i = 0; i < perm.size(); ++i) out.V.row(static_cast<Eigen::Index>(i)) = m.V.row(perm[i]);
+  for (size_t i = 0; i < perm.size(); ++i)
+    out.V.row(static_cast<Eigen::Index>(i)) = m.V.row(perm[i]);
   for (int f = 0; f < m.numFaces(); ++f)
     for (int c = 0; c < 3; ++c) out.F(f, c) = inv[m.F(f, c)];
   return out;
@@ -136,8 +136,8 @@ inline void writeArticulatedSet(const TempDir& dir, std::string* labels, std::st
     c << "\nclass" << k << " 0 4\n";
     for (int p = 0; p < 4; ++p) {
       const int id = k * 4 + p;
-      const Mesh m = bendMesh(capsule(radius[k], length[k], res[p][0], res[p][1]),
-                              length[k] / 2, 0.5 * p, 0.6);
+      const Mesh m = bendMesh(capsule(radius[k], length[k], res[p][0], res[p][1]), length[k] / 2,
+                              0.5 * p, 0.6);
       writeMesh(dir.file("T" + std::to_string(id) + ".off"), m);
       tsv << "T" << id << ".off\tclass" << k << "\n";
       c << id << "\n";

@@ -43,9 +43,8 @@ Eigen::VectorXd fusedPyramid(const Eigen::MatrixXd& descriptor, const Eigen::Vec
   return out;
 }
 
-void calibrateChannelWeights(Vocabulary& v, const std::vector<PyramidInput>& shapes,
-                             Coding coding, const PyramidOptions& pyramid,
-                             const Cancellation& cancel) {
+void calibrateChannelWeights(Vocabulary& v, const std::vector<PyramidInput>& shapes, Coding coding,
+                             const PyramidOptions& pyramid, const Cancellation& cancel) {
   if (v.channels.size() < 2) return;
   constexpr size_t kCalibrationShapes = 200;
   const size_t S = std::min(shapes.size(), kCalibrationShapes);

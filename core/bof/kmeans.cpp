@@ -81,9 +81,8 @@ KMeansResult kmeans(const Eigen::MatrixXd& X, const KMeansOptions& options,
   const Eigen::Index n = X.rows();
   const int k = options.k;
   if (k < 1 || n < k)
-    throw Error(ErrorCode::kInvalidArgument,
-                "k-means needs at least k = " + std::to_string(k) + " points, got " +
-                    std::to_string(n));
+    throw Error(ErrorCode::kInvalidArgument, "k-means needs at least k = " + std::to_string(k) +
+                                                 " points, got " + std::to_string(n));
   KMeansResult best;
   best.inertia = std::numeric_limits<double>::infinity();
   for (int run = 0; run < std::max(1, options.restarts); ++run) {

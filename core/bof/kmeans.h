@@ -8,18 +8,18 @@
 namespace shape {
 
 struct KMeansOptions {
-  int k = 48;                 // number of clusters
-  int restarts = 5;           // independent runs; the lowest inertia wins
-  int max_iterations = 100;   // Lloyd iterations per run
-  double tolerance = 1e-4;    // stop when inertia improves by less than this fraction
-  unsigned seed = 1;          // seeds k-means++ (run r uses seed_seq{seed, r})
+  int k = 48;                // number of clusters
+  int restarts = 5;          // independent runs; the lowest inertia wins
+  int max_iterations = 100;  // Lloyd iterations per run
+  double tolerance = 1e-4;   // stop when inertia improves by less than this fraction
+  unsigned seed = 1;         // seeds k-means++ (run r uses seed_seq{seed, r})
 };
 
 struct KMeansResult {
-  Eigen::MatrixXd centers;    // k by d
-  Eigen::VectorXi labels;     // nearest center of each point
-  double inertia = 0;         // Σ squared distance to the nearest center
-  int iterations = 0;         // of the winning run
+  Eigen::MatrixXd centers;  // k by d
+  Eigen::VectorXi labels;   // nearest center of each point
+  double inertia = 0;       // Σ squared distance to the nearest center
+  int iterations = 0;       // of the winning run
 };
 
 // Clusters the rows of X (#points by d). Deterministic for a seed. Throws

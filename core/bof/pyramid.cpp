@@ -12,8 +12,8 @@ namespace shape {
 
 int pyramidLength(int words, int levels) { return words * ((1 << (levels + 1)) - 1); }
 
-Eigen::VectorXd buildPyramid(const Eigen::MatrixXd& codes, const Eigen::VectorXd& phi2,
-                             int levels, const Eigen::VectorXd* weights) {
+Eigen::VectorXd buildPyramid(const Eigen::MatrixXd& codes, const Eigen::VectorXd& phi2, int levels,
+                             const Eigen::VectorXd* weights) {
   if (levels < 0 || levels > 10)
     throw Error(ErrorCode::kInvalidArgument, "pyramid levels must be in 0..10");
   const int n = static_cast<int>(codes.rows()), K = static_cast<int>(codes.cols());
@@ -29,7 +29,8 @@ Eigen::VectorXd buildPyramid(const Eigen::MatrixXd& codes, const Eigen::VectorXd
       const int v = order[r];
       const double w = weights ? (*weights)[v] : 1.0;
       const double lo = double(r) * P / n, hi = double(r + 1) * P / n;
-      for (int p = static_cast<int>(std::floor(lo)); p < std::min(P, static_cast<int>(std::ceil(hi))); ++p) {
+      for (int p = static_cast<int>(std::floor(lo));
+           p < std::min(P, static_cast<int>(std::ceil(hi))); ++p) {
         const double overlap = std::min(hi, p + 1.0) - std::max(lo, double(p));
         if (overlap <= 0) continue;
         out.segment((offset + p) * K, K) += (w * overlap / (hi - lo)) * codes.row(v).transpose();
@@ -52,8 +53,10 @@ Eigen::VectorXd buildPyramid(const Eigen::MatrixXd& codes, const Eigen::VectorXd
 double vectorDistance(const Eigen::Ref<const Eigen::VectorXd>& a,
                       const Eigen::Ref<const Eigen::VectorXd>& b, HistogramDistance metric) {
   switch (metric) {
-    case HistogramDistance::kL1: return (a - b).cwiseAbs().sum();
-    case HistogramDistance::kL2: return (a - b).norm();
+    case HistogramDistance::kL1:
+      return (a - b).cwiseAbs().sum();
+    case HistogramDistance::kL2:
+      return (a - b).norm();
     case HistogramDistance::kChi2: {
       // Σ (a-b)²/(a+b) over the entries with a+b > 0 (select keeps it vectorised).
       const auto sum = (a + b).array();
@@ -93,8 +96,8 @@ void checkLayout(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words, 
 
 }  // namespace
 
-std::vector<double> levelDistances(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
-                                   int words, const PyramidOptions& options) {
+std::vector<double> levelDistances(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+                                   const PyramidOptions& options) {
   checkLayout(a, b, words, options.levels);
   std::vector<double> B(options.levels + 1);
   for (int l = 0, offset = 0; l <= options.levels; offset += 1 << l, ++l)
@@ -111,9 +114,15 @@ double pyramidDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int w
     if (options.combine == Combine::kSingle && l < L) continue;
     const double B = levelDistance(a, b, words, l, offset, options.distance);
     switch (options.combine) {
-      case Combine::kSingle: d = B; break;
-      case Combine::kSum: d += B; break;
-      case Combine::kSpm: d += l == 0 ? std::ldexp(B, -L) : std::ldexp(B, -(L - l + 1)); break;
+      case Combine::kSingle:
+        d = B;
+        break;
+      case Combine::kSum:
+        d += B;
+        break;
+      case Combine::kSpm:
+        d += l == 0 ? std::ldexp(B, -L) : std::ldexp(B, -(L - l + 1));
+        break;
     }
   }
   return d;

@@ -19,7 +19,7 @@ enum class Combine {
 enum class HistogramDistance { kL1, kL2, kChi2 };
 
 struct PyramidOptions {
-  int levels = 0;                                    // L: levels 0..L, 2^l partitions each
+  int levels = 0;  // L: levels 0..L, 2^l partitions each
   Combine combine = Combine::kSpm;
   HistogramDistance distance = HistogramDistance::kL2;  // the per-level metric (SPEC: L2)
 };
@@ -35,13 +35,13 @@ int pyramidLength(int words, int levels);
 // vertex's codes (area weighting). Each partition's histogram is L1-normalized; with
 // levels >= 1 the whole vector is then L2-normalized (SPEC §4); with levels = 0 it stays the
 // L1-normalized bag of features (SPEC §3).
-Eigen::VectorXd buildPyramid(const Eigen::MatrixXd& codes, const Eigen::VectorXd& phi2,
-                             int levels, const Eigen::VectorXd* weights = nullptr);
+Eigen::VectorXd buildPyramid(const Eigen::MatrixXd& codes, const Eigen::VectorXd& phi2, int levels,
+                             const Eigen::VectorXd* weights = nullptr);
 
 // B_l for l = 0..levels: the chosen metric between level l of a and b, the smaller of the two
 // orientations of b's partitions (level 0 has one).
-std::vector<double> levelDistances(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
-                                   int words, const PyramidOptions& options);
+std::vector<double> levelDistances(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+                                   const PyramidOptions& options);
 
 // The combined distance of levelDistances().
 double pyramidDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
@@ -57,7 +57,7 @@ Eigen::MatrixXd distanceMatrix(const std::vector<Eigen::VectorXd>& pyramids, int
 double vectorDistance(const Eigen::Ref<const Eigen::VectorXd>& a,
                       const Eigen::Ref<const Eigen::VectorXd>& b, HistogramDistance metric);
 
-Combine parseCombine(const std::string& name);             // single, sum, spm
+Combine parseCombine(const std::string& name);                      // single, sum, spm
 HistogramDistance parseHistogramDistance(const std::string& name);  // l1, l2, chi2
 const char* combineName(Combine c);
 const char* histogramDistanceName(HistogramDistance d);

@@ -45,9 +45,8 @@ Vocabulary trainVocabulary(const std::vector<Eigen::MatrixXd>& descriptors,
     int width = 0;
     for (int c : channel_dimensions) width += c;
     if (width != d)
-      throw Error(ErrorCode::kInvalidArgument,
-                  "descriptor channels of " + std::to_string(width) + " columns for a width of " +
-                      std::to_string(d));
+      throw Error(ErrorCode::kInvalidArgument, "descriptor channels of " + std::to_string(width) +
+                                                   " columns for a width of " + std::to_string(d));
     Vocabulary v;
     v.options = options;
     const int C = static_cast<int>(channel_dimensions.size());
@@ -72,8 +71,7 @@ Vocabulary trainVocabulary(const std::vector<Eigen::MatrixXd>& descriptors,
     v.s = v.channels[0].s;
     return v;
   }
-  const int per_shape =
-      std::max(1, options.max_samples / static_cast<int>(descriptors.size()));
+  const int per_shape = std::max(1, options.max_samples / static_cast<int>(descriptors.size()));
   std::vector<Eigen::Index> counts;
   Eigen::Index total = 0;
   for (const auto& D : descriptors) {
@@ -117,14 +115,13 @@ Eigen::MatrixXd encode(const Eigen::MatrixXd& descriptors, const Vocabulary& voc
     if (descriptors.cols() != vocabulary.dimension())
       throw Error(ErrorCode::kInvalidArgument,
                   "descriptor width " + std::to_string(descriptors.cols()) +
-                      " does not match the vocabulary's " +
-                      std::to_string(vocabulary.dimension()));
+                      " does not match the vocabulary's " + std::to_string(vocabulary.dimension()));
     Eigen::MatrixXd codes(descriptors.rows(), vocabulary.size());
     int r0 = 0, c0 = 0;
     for (int c = 0; c < static_cast<int>(vocabulary.channels.size()); ++c) {
       const VocabularyChannel& ch = vocabulary.channels[c];
-      codes.middleCols(r0, ch.words) =
-          encode(descriptors.middleCols(c0, ch.dimension), channelVocabulary(vocabulary, c), coding);
+      codes.middleCols(r0, ch.words) = encode(descriptors.middleCols(c0, ch.dimension),
+                                              channelVocabulary(vocabulary, c), coding);
       r0 += ch.words;
       c0 += ch.dimension;
     }
@@ -135,8 +132,7 @@ Eigen::MatrixXd encode(const Eigen::MatrixXd& descriptors, const Vocabulary& voc
   if (normalized.cols() != vocabulary.dimension())
     throw Error(ErrorCode::kInvalidArgument,
                 "descriptor width " + std::to_string(normalized.cols()) +
-                    " does not match the vocabulary's " +
-                    std::to_string(vocabulary.dimension()));
+                    " does not match the vocabulary's " + std::to_string(vocabulary.dimension()));
   const Eigen::MatrixXd D2 = squaredDistances(normalized, vocabulary.words);
   Eigen::MatrixXd codes = Eigen::MatrixXd::Zero(normalized.rows(), vocabulary.size());
   if (coding == Coding::kHard) {
@@ -168,8 +164,8 @@ std::string channelsToString(const std::vector<VocabularyChannel>& channels) {
   std::ostringstream o;
   o.precision(17);
   for (size_t i = 0; i < channels.size(); ++i)
-    o << (i ? ";" : "") << channels[i].words << ':' << channels[i].dimension << ':'
-      << channels[i].s << ':' << channels[i].weight;
+    o << (i ? ";" : "") << channels[i].words << ':' << channels[i].dimension << ':' << channels[i].s
+      << ':' << channels[i].weight;
   return o.str();
 }
 
@@ -205,10 +201,10 @@ void saveVocabulary(const std::string& path, const Vocabulary& v) {
   o << "shape-vocabulary 1\n"
     << "size " << v.options.size << "\nrestarts " << v.options.restarts << "\nmax_iterations "
     << v.options.max_iterations << "\nmax_samples " << v.options.max_samples << "\nseed "
-    << v.options.seed << "\nnormalize_rows " << v.options.normalize_rows << "\nsamples " << v.samples << "\ninertia " << v.inertia << "\ns " << v.s
-    << "\ndescriptor " << v.descriptor << "\nchannels " << channelsToString(v.channels)
-    << "\nwords " << v.words.rows() << ' ' << v.words.cols()
-    << '\n';
+    << v.options.seed << "\nnormalize_rows " << v.options.normalize_rows << "\nsamples "
+    << v.samples << "\ninertia " << v.inertia << "\ns " << v.s << "\ndescriptor " << v.descriptor
+    << "\nchannels " << channelsToString(v.channels) << "\nwords " << v.words.rows() << ' '
+    << v.words.cols() << '\n';
   for (Eigen::Index i = 0; i < v.words.rows(); ++i) {
     for (Eigen::Index j = 0; j < v.words.cols(); ++j) o << (j ? " " : "") << v.words(i, j);
     o << '\n';
@@ -228,15 +224,24 @@ Vocabulary loadVocabulary(const std::string& path) {
   while (std::getline(in, line)) {
     std::istringstream ls(line);
     ls >> key;
-    if (key == "size") ls >> v.options.size;
-    else if (key == "restarts") ls >> v.options.restarts;
-    else if (key == "max_iterations") ls >> v.options.max_iterations;
-    else if (key == "max_samples") ls >> v.options.max_samples;
-    else if (key == "seed") ls >> v.options.seed;
-    else if (key == "normalize_rows") ls >> v.options.normalize_rows;
-    else if (key == "samples") ls >> v.samples;
-    else if (key == "inertia") ls >> v.inertia;
-    else if (key == "s") ls >> v.s;
+    if (key == "size")
+      ls >> v.options.size;
+    else if (key == "restarts")
+      ls >> v.options.restarts;
+    else if (key == "max_iterations")
+      ls >> v.options.max_iterations;
+    else if (key == "max_samples")
+      ls >> v.options.max_samples;
+    else if (key == "seed")
+      ls >> v.options.seed;
+    else if (key == "normalize_rows")
+      ls >> v.options.normalize_rows;
+    else if (key == "samples")
+      ls >> v.samples;
+    else if (key == "inertia")
+      ls >> v.inertia;
+    else if (key == "s")
+      ls >> v.s;
     else if (key == "descriptor") {
       std::getline(ls >> std::ws, v.descriptor);
       continue;
@@ -249,8 +254,7 @@ Vocabulary loadVocabulary(const std::string& path) {
         throw bad(e.what());
       }
       continue;
-    }
-    else if (key == "words") {
+    } else if (key == "words") {
       Eigen::Index r = 0, c = 0;
       if (!(ls >> r >> c) || r < 1 || c < 1 || r > 1000000 || c > 100000) throw bad("word count");
       v.words.resize(r, c);

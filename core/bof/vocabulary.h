@@ -17,11 +17,11 @@ enum class Coding {
 };
 
 struct VocabularyOptions {
-  int size = 48;             // number of words (paper 32, authors' code 48)
-  int restarts = 5;          // k-means restarts, lowest inertia kept
-  int max_iterations = 100;  // Lloyd iterations per restart
-  int max_samples = 100000;  // descriptors sampled for training (evenly per shape)
-  unsigned seed = 1;         // k-means++ seed
+  int size = 48;               // number of words (paper 32, authors' code 48)
+  int restarts = 5;            // k-means restarts, lowest inertia kept
+  int max_iterations = 100;    // Lloyd iterations per restart
+  int max_samples = 100000;    // descriptors sampled for training (evenly per shape)
+  unsigned seed = 1;           // k-means++ seed
   bool normalize_rows = true;  // L2-normalize each descriptor before training and coding
                                // (SPEC §3); false keeps the signature's magnitude
 };
@@ -36,12 +36,12 @@ struct VocabularyChannel {
 };
 
 struct Vocabulary {
-  Eigen::MatrixXd words;     // size by d, in the space of row-L2-normalized descriptors
-  double s = 0;              // kernel-codebook scale: 2 x median distance to the nearest word
-  VocabularyOptions options; // what made it
-  std::string descriptor;    // description of the descriptor it was trained on (free text)
-  int samples = 0;           // descriptors it was trained on
-  double inertia = 0;        // k-means inertia of the winning run
+  Eigen::MatrixXd words;      // size by d, in the space of row-L2-normalized descriptors
+  double s = 0;               // kernel-codebook scale: 2 x median distance to the nearest word
+  VocabularyOptions options;  // what made it
+  std::string descriptor;     // description of the descriptor it was trained on (free text)
+  int samples = 0;            // descriptors it was trained on
+  double inertia = 0;         // k-means inertia of the winning run
   // Empty for one descriptor. With several (descriptor columns side by side), one entry
   // each: `words` is then block-diagonal (channel c's words over channel c's columns),
   // `s` is channel 0's, and codes come out channel after channel.

@@ -114,8 +114,8 @@ void Collection::saveIndexQuietly() {
   try {
     saveIndex();
   } catch (const std::exception& e) {
-    std::cerr << "warning: could not save the index file (the next start rebuilds it): "
-              << e.what() << "\n";
+    std::cerr << "warning: could not save the index file (the next start rebuilds it): " << e.what()
+              << "\n";
   }
 }
 
@@ -263,10 +263,9 @@ QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int 
   if (near > 0) {
     std::vector<double> d(scored.size());
     for (size_t x = 0; x < scored.size(); ++x) d[x] = scored[x].distance;
-    const std::vector<double> e =
-        expandScores(d, static_cast<int>(near), [&](int i, int x) {
-          return pyramidDistance(*pyramid[i], *pyramid[x], words, p);
-        });
+    const std::vector<double> e = expandScores(d, static_cast<int>(near), [&](int i, int x) {
+      return pyramidDistance(*pyramid[i], *pyramid[x], words, p);
+    });
     for (size_t x = 0; x < scored.size(); ++x) scored[x].distance = e[x];
   }
   // The nearest shapes keep their own pyramids for the per-level distances.
@@ -274,12 +273,11 @@ QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int 
   std::vector<size_t> order(scored.size());
   for (size_t x = 0; x < order.size(); ++x) order[x] = x;
   const size_t k = std::min<size_t>(static_cast<size_t>(top_k), scored.size());
-  std::partial_sort(order.begin(), order.begin() + static_cast<long>(k), order.end(),
-                    [&](size_t a, size_t b) {
-                      return scored[a].distance < scored[b].distance ||
-                             (scored[a].distance == scored[b].distance &&
-                              scored[a].id < scored[b].id);
-                    });
+  std::partial_sort(
+      order.begin(), order.begin() + static_cast<long>(k), order.end(), [&](size_t a, size_t b) {
+        return scored[a].distance < scored[b].distance ||
+               (scored[a].distance == scored[b].distance && scored[a].id < scored[b].id);
+      });
   for (size_t r = 0; r < k; ++r) {
     const Candidate& c = scored[order[r]];
     const Eigen::VectorXd& v = *pyramid[order[r]];
@@ -314,8 +312,8 @@ QueryResult Collection::queryById(int64_t id, int top_k, bool exact) {
   return r;
 }
 
-QueryResult Collection::queryByMesh(const std::string& bytes, const std::string& format,
-                                    int top_k, bool exact, const Cancellation& cancel) {
+QueryResult Collection::queryByMesh(const std::string& bytes, const std::string& format, int top_k,
+                                    bool exact, const Cancellation& cancel) {
   checkTopK(top_k);
   Stopwatch watch;
   {
@@ -334,8 +332,8 @@ QueryResult Collection::queryByMesh(const std::string& bytes, const std::string&
 
 ShapeRecord Collection::get(int64_t id, bool with_mesh) { return store_->getShape(id, with_mesh); }
 
-std::vector<ShapeRecord> Collection::list(int64_t after_id, int page_size,
-                                          const std::string& label, int64_t* total) {
+std::vector<ShapeRecord> Collection::list(int64_t after_id, int page_size, const std::string& label,
+                                          int64_t* total) {
   if (page_size < 1 || page_size > 1000)
     throw Error(ErrorCode::kInvalidArgument,
                 "page_size must be 1..1000, got " + std::to_string(page_size));
@@ -420,8 +418,7 @@ VocabularyRecord Collection::train(const TrainParams& params, const Cancellation
     for (const ShapeRecord& r : catalog) hash_of[r.id] = r.content_hash;
     std::vector<TrainingShape> training;
     training.reserve(features.size());
-    for (const auto& [id, f] : features)
-      training.push_back(trainingShape(f, hash_of[id]));
+    for (const auto& [id, f] : features) training.push_back(trainingShape(f, hash_of[id]));
     cancel.check(what);
     rec.vocabulary = trainInHashOrder(training, o, cancel);
     rec.vocabulary.descriptor = describeOptions(o);
@@ -508,14 +505,17 @@ CollectionEvaluation Collection::evaluate(const Cancellation& cancel) {
   if (pyramids.size() > static_cast<size_t>(kMaxEvaluatedShapes))
     throw Error(ErrorCode::kResourceExhausted,
                 "evaluation ranks every labelled shape against every other (an N x N distance "
-                "matrix): " + std::to_string(pyramids.size()) + " labelled shapes is above the "
-                "limit of " + std::to_string(kMaxEvaluatedShapes) +
-                "; evaluate a labelled subset in a collection of its own");
+                "matrix): " +
+                    std::to_string(pyramids.size()) +
+                    " labelled shapes is above the "
+                    "limit of " +
+                    std::to_string(kMaxEvaluatedShapes) +
+                    "; evaluate a labelled subset in a collection of its own");
   cancel.check("the evaluation");
   CollectionEvaluation out;
-  const Eigen::MatrixXd D = expandQueries(
-      distanceMatrix(pyramids, active_->vocabulary.size(), active_->pyramid, cancel),
-      options_.pipeline.query_expansion, cancel);
+  const Eigen::MatrixXd D =
+      expandQueries(distanceMatrix(pyramids, active_->vocabulary.size(), active_->pyramid, cancel),
+                    options_.pipeline.query_expansion, cancel);
   cancel.check("the evaluation");
   out.report = evaluateRetrieval(D, labels, classes);
   out.shapes = static_cast<int>(pyramids.size());

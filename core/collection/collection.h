@@ -22,8 +22,8 @@
 
 #include "fsg/fsg_apps.h"
 #include "index/index.h"
-#include "retrieval/measures.h"
 #include "retrieval/features.h"
+#include "retrieval/measures.h"
 #include "retrieval/options.h"
 #include "store/store.h"
 #include "util/cancel.h"
@@ -31,14 +31,14 @@
 namespace shape {
 
 struct CollectionOptions {
-  RetrievalOptions pipeline;              // what new shapes and vocabularies get
-  IndexOptions index;                     // candidate index (exact below 5,000 shapes)
-  int64_t max_mesh_bytes = 64ll << 20;    // larger meshes: Error(kResourceExhausted)
-  int max_vertices = 250000;              // after reading; larger: Error(kResourceExhausted)
-  bool keep_spectra = false;              // store whole eigenvector matrices too
-  std::string index_path;                 // "" = the database path + ".index"
-  int candidates = 200;                   // index candidates re-ranked exactly per query
-                                          // (at least 20 x top_k)
+  RetrievalOptions pipeline;            // what new shapes and vocabularies get
+  IndexOptions index;                   // candidate index (exact below 5,000 shapes)
+  int64_t max_mesh_bytes = 64ll << 20;  // larger meshes: Error(kResourceExhausted)
+  int max_vertices = 250000;            // after reading; larger: Error(kResourceExhausted)
+  bool keep_spectra = false;            // store whole eigenvector matrices too
+  std::string index_path;               // "" = the database path + ".index"
+  int candidates = 200;                 // index candidates re-ranked exactly per query
+                                        // (at least 20 x top_k)
 };
 
 struct IngestInput {
@@ -62,13 +62,13 @@ struct IngestResult {
 struct TrainParams {
   std::optional<int> vocabulary_size;  // words per descriptor channel
   std::optional<Coding> coding;
-  std::optional<int> levels;           // ISPM levels, 0 = no partitions
+  std::optional<int> levels;  // ISPM levels, 0 = no partitions
   std::optional<Combine> combine;
   std::optional<HistogramDistance> distance;
   std::optional<unsigned> seed;
   std::optional<int> restarts;
-  std::optional<int> max_samples;      // descriptors sampled for k-means
-  int64_t activate_id = 0;             // > 0: activate this stored vocabulary instead
+  std::optional<int> max_samples;  // descriptors sampled for k-means
+  int64_t activate_id = 0;         // > 0: activate this stored vocabulary instead
 };
 
 struct QueryMatch {
@@ -181,11 +181,11 @@ class Collection {
   CollectionOptions options_;
   std::string index_path_;
   std::unique_ptr<Store> store_;
-  std::mutex write_;                    // serialises every change
-  mutable std::shared_mutex state_;     // guards the members below
+  std::mutex write_;                 // serialises every change
+  mutable std::shared_mutex state_;  // guards the members below
   std::optional<VocabularyRecord> active_;
-  std::map<int64_t, Entry> entries_;    // every shape with a histogram under active_
-  std::unique_ptr<PyramidIndex> index_; // their pyramids
+  std::map<int64_t, Entry> entries_;     // every shape with a histogram under active_
+  std::unique_ptr<PyramidIndex> index_;  // their pyramids
   std::atomic<bool> shutting_down_{false};
 };
 

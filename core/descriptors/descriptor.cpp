@@ -24,20 +24,28 @@ const char* sgwsScalesName(SgwsScales scales) { return enumName(kScalesNames, sc
 
 int descriptorDimension(const DescriptorOptions& options) {
   switch (options.type) {
-    case DescriptorType::kSgws: return sgwsDimension(options.sgws);
-    case DescriptorType::kHks: return options.hks.num_times;
-    case DescriptorType::kWks: return options.wks.num_energies;
-    case DescriptorType::kSihks: return options.sihks.num_frequencies;
+    case DescriptorType::kSgws:
+      return sgwsDimension(options.sgws);
+    case DescriptorType::kHks:
+      return options.hks.num_times;
+    case DescriptorType::kWks:
+      return options.wks.num_energies;
+    case DescriptorType::kSihks:
+      return options.sihks.num_frequencies;
   }
   return sgwsDimension(options.sgws);
 }
 
 Eigen::MatrixXd computeDescriptor(const Eigenbasis& basis, const DescriptorOptions& options) {
   switch (options.type) {
-    case DescriptorType::kSgws: return sgws(basis, options.sgws);
-    case DescriptorType::kHks: return hks(basis, options.hks);
-    case DescriptorType::kWks: return wks(basis, options.wks);
-    case DescriptorType::kSihks: return sihks(basis, options.sihks);
+    case DescriptorType::kSgws:
+      return sgws(basis, options.sgws);
+    case DescriptorType::kHks:
+      return hks(basis, options.hks);
+    case DescriptorType::kWks:
+      return wks(basis, options.wks);
+    case DescriptorType::kSihks:
+      return sihks(basis, options.sihks);
   }
   return sgws(basis, options.sgws);
 }

@@ -22,11 +22,11 @@ enum class SgwsScales {
 };
 
 struct SgwsOptions {
-  int resolution = 2;                    // R, 1..6 in the paper; dimension R(R+3)/2
+  int resolution = 2;  // R, 1..6 in the paper; dimension R(R+3)/2
   SgwsScales scales = SgwsScales::kPaper;
-  double lambda_min_ratio = 20.0;        // λ_min = λ_max / ratio
-  bool drop_duplicates = false;          // drop repeated columns (S at every level, repeated
-                                         // scales); the paper keeps them
+  double lambda_min_ratio = 20.0;  // λ_min = λ_max / ratio
+  bool drop_duplicates = false;    // drop repeated columns (S at every level, repeated
+                                   // scales); the paper keeps them
 };
 
 // The kernels, exposed for tests.

@@ -10,11 +10,11 @@
 namespace shape {
 
 struct SihksOptions {
-  double t0 = 0.01;         // smallest time (unit-area mesh)
-  double alpha = 2.0;       // logarithmic base of the time sampling
-  double tau_max = 15.0;    // τ runs from 0 to tau_max ...
+  double t0 = 0.01;            // smallest time (unit-area mesh)
+  double alpha = 2.0;          // logarithmic base of the time sampling
+  double tau_max = 15.0;       // τ runs from 0 to tau_max ...
   double tau_step = 1.0 / 16;  // ... in these steps (241 samples with the defaults)
-  int num_frequencies = 6;  // DFT magnitudes kept, from frequency 0
+  int num_frequencies = 6;     // DFT magnitudes kept, from frequency 0
 };
 
 // #V by num_frequencies. The HKS inside includes the constant pair, so log HKS stays finite

@@ -37,8 +37,9 @@ int FsgShape::preparedVertex(int input_vertex) const {
                     std::to_string(static_cast<int>(mesh.vertex_map.size()) - 1) + ")");
   const int p = mesh.vertex_map[input_vertex];
   if (p < 0)
-    throw Error(ErrorCode::kInvalidArgument, "vertex " + std::to_string(input_vertex) +
-                                                 " was removed by repair (unreferenced); pick another");
+    throw Error(ErrorCode::kInvalidArgument,
+                "vertex " + std::to_string(input_vertex) +
+                    " was removed by repair (unreferenced); pick another");
   return p;
 }
 

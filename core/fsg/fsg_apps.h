@@ -19,7 +19,7 @@ struct FsgShape {
   PreparedMesh mesh;
   Eigenbasis basis;
   Eigen::MatrixXd descriptor;
-  std::vector<int> input_of;  // prepared vertex -> an input vertex
+  std::vector<int> input_of;              // prepared vertex -> an input vertex
   std::map<std::string, double> seconds;  // spectrum, descriptor
 
   // The prepared vertex of an input vertex; Error(kInvalidArgument) when it is out of
@@ -43,8 +43,8 @@ Eigen::MatrixXd registrationDistances(const Eigen::MatrixXd& descriptor, const E
 std::vector<int> farthestPoints(const Eigen::MatrixXd& points, int count);
 
 struct PointMatch {
-  int a = 0, b = 0;    // vertices of the two shapes
-  double distance = 0; // their descriptor distance
+  int a = 0, b = 0;     // vertices of the two shapes
+  double distance = 0;  // their descriptor distance
 };
 
 // Each chosen vertex of A matched to the vertex of B with the nearest descriptor. Throws

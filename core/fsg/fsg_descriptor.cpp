@@ -19,9 +19,8 @@ class RadiusSearch {
  public:
   explicit RadiusSearch(const Eigen::MatrixXd& E) : E_(E), order_(E.rows()) {
     std::iota(order_.begin(), order_.end(), 0);
-    std::sort(order_.begin(), order_.end(), [&](int a, int b) {
-      return E(a, 0) < E(b, 0) || (E(a, 0) == E(b, 0) && a < b);
-    });
+    std::sort(order_.begin(), order_.end(),
+              [&](int a, int b) { return E(a, 0) < E(b, 0) || (E(a, 0) == E(b, 0) && a < b); });
     first_.resize(order_.size());
     for (size_t r = 0; r < order_.size(); ++r) first_[r] = E(order_[r], 0);
   }
@@ -116,8 +115,8 @@ std::vector<int> samplesOf(const Eigen::MatrixXd& S, int centre, const std::vect
 }
 
 // One scale's vector for one vertex: [mean | variance | eigenvalues].
-void describe(const Eigen::MatrixXd& H, const std::vector<int>& samples, int m,
-              bool separate, Eigen::RowVectorXd& out) {
+void describe(const Eigen::MatrixXd& H, const std::vector<int>& samples, int m, bool separate,
+              Eigen::RowVectorXd& out) {
   const int T = static_cast<int>(H.cols()), n = static_cast<int>(samples.size());
   Eigen::MatrixXd X(n, T);
   for (int a = 0; a < n; ++a) X.row(a) = H.row(samples[a]);
@@ -199,7 +198,8 @@ Eigen::MatrixXd fsgDescriptor(const Eigenbasis& basis, const FsgOptions& o,
       throw Error(ErrorCode::kInvalidArgument,
                   "FSG scales are fractions of the largest biharmonic distance, in (0, 1]");
   if (o.samples < 1 || o.eigenvalues < 1 || o.sampling_dims < 1)
-    throw Error(ErrorCode::kInvalidArgument, "FSG samples, eigenvalues and sampling_dims must be >= 1");
+    throw Error(ErrorCode::kInvalidArgument,
+                "FSG samples, eigenvalues and sampling_dims must be >= 1");
   const Eigen::MatrixXd E = biharmonicEmbedding(basis);
   const double dmax = biharmonicDiameter(E);
   const Eigen::MatrixXd S = E.leftCols(std::min<long>(o.sampling_dims, E.cols()));

@@ -31,15 +31,15 @@ namespace shape {
 
 struct FsgOptions {
   std::vector<double> scales = {0.05, 0.25};  // neighbourhood radii, fractions of D_max
-  int samples = 24;           // Poisson-disk samples per neighbourhood (at most)
+  int samples = 24;                           // Poisson-disk samples per neighbourhood (at most)
   // A neighbourhood holding fewer vertices than this is widened to this many nearest
   // vertices (in biharmonic distance). On coarse meshes s = 0.05 D_max holds ~7 vertices,
   // too few for a variance or a graph that survive noise (docs/design.md).
   int min_neighbourhood = 24;
-  double sample_radius = 0;   // r: samples at least 2r apart, as a fraction of D_max
-                              // (0 = no floor; the spacing then follows from `samples`)
-  int eigenvalues = 8;        // m: leading eigenvalues of the sample graph kept
-  int sampling_dims = 8;      // leading biharmonic coordinates used to space the samples
+  double sample_radius = 0;  // r: samples at least 2r apart, as a fraction of D_max
+                             // (0 = no floor; the spacing then follows from `samples`)
+  int eigenvalues = 8;       // m: leading eigenvalues of the sample graph kept
+  int sampling_dims = 8;     // leading biharmonic coordinates used to space the samples
   // true: the paper's eq. 4, the variance scaled to L∞ norm 1 on its own. false: the
   // variance divided by the square of the mean's L∞ norm and the eigenvalues by that norm,
   // so both stay relative to the features' level (more stable under noise, worse
@@ -50,7 +50,7 @@ struct FsgOptions {
   // 1 = λ_2, SPEC §2's range). Larger j keeps only the shorter, more local times; with
   // neighbourhoods widened to min_neighbourhood it measured no better (docs/design.md).
   int longest_time_eigenvalue = 1;
-  HksOptions hks = [] {       // the samples' features: scaled HKS at 16 log-spaced times
+  HksOptions hks = [] {  // the samples' features: scaled HKS at 16 log-spaced times
     HksOptions h;
     h.num_times = 16;
     h.scaled = true;

@@ -151,7 +151,8 @@ class FlannIndex final : public PyramidIndex {
     }
     body += payload.str();
     std::ostringstream head;
-    head << kMagic << "\n" << tag << "\n"
+    head << kMagic << "\n"
+         << tag << "\n"
          << indexKindName(kind_) << " " << dim_ << " " << points_.size() << " " << body.size()
          << " " << fnv1a64(body) << "\n";
     writeFileDurably(path, head.str() + body);
@@ -163,7 +164,7 @@ class FlannIndex final : public PyramidIndex {
   int dim_ = 0;
   std::deque<std::vector<float>> blocks_;
   std::unique_ptr<flann::Index<Dist>> index_;
-  std::vector<Point> points_;  // FLANN point id -> shape
+  std::vector<Point> points_;                                   // FLANN point id -> shape
   std::unordered_map<int64_t, std::vector<size_t>> point_ids_;  // live shapes only
   size_t removed_ = 0;
 };
@@ -171,9 +172,12 @@ class FlannIndex final : public PyramidIndex {
 template <class F>
 auto withDistance(HistogramDistance d, F&& make) {
   switch (d) {
-    case HistogramDistance::kL1: return make(flann::L1<float>());
-    case HistogramDistance::kL2: return make(flann::L2<float>());
-    case HistogramDistance::kChi2: break;
+    case HistogramDistance::kL1:
+      return make(flann::L1<float>());
+    case HistogramDistance::kL2:
+      return make(flann::L2<float>());
+    case HistogramDistance::kChi2:
+      break;
   }
   return make(flann::ChiSquareDistance<float>());
 }
@@ -214,7 +218,8 @@ std::unique_ptr<PyramidIndex> loadFlannIndex(
   std::string line;
   std::getline(in, line);
   std::istringstream header(line);
-  if (!(header >> kind_name >> dim >> count >> body_size >> checksum)) return fail("corrupt header");
+  if (!(header >> kind_name >> dim >> count >> body_size >> checksum))
+    return fail("corrupt header");
   if (kind_name != indexKindName(kind)) return fail("built as " + kind_name);
   // Every size is checked against the file before anything is allocated from it.
   const std::streamoff at = in.tellg();

@@ -1,10 +1,11 @@
 // The index interface's shared parts (the pyramids and the exact ranking) and brute force.
+#include "index/index.h"
+
 #include <algorithm>
 #include <cmath>
 #include <map>
 
 #include "index/flann_index.h"
-#include "index/index.h"
 #include "util/enum_names.h"
 #include "util/error.h"
 
@@ -33,7 +34,8 @@ Eigen::VectorXf indexVector(const Eigen::VectorXd& pyramid, int words, const Pyr
     const int parts = 1 << l;
     double w = 1;
     if (p.combine == Combine::kSingle) w = l == L ? 1 : 0;
-    if (p.combine == Combine::kSpm) w = l == 0 ? std::ldexp(1.0, -L) : std::ldexp(1.0, -(L - l + 1));
+    if (p.combine == Combine::kSpm)
+      w = l == 0 ? std::ldexp(1.0, -L) : std::ldexp(1.0, -(L - l + 1));
     for (int q = 0; q < parts; ++q) {
       const int src = flipped ? parts - 1 - q : q;
       out.segment(offset + q * words, words) =
@@ -66,8 +68,7 @@ std::vector<Candidate> PyramidIndex::search(const Eigen::VectorXd& query,
                                             const SearchParams& params) const {
   std::vector<Candidate> out;
   auto score = [&](int64_t id, const Eigen::VectorXd& v) {
-    if (id != params.exclude)
-      out.push_back({id, pyramidDistance(query, v, words_, pyramid_), &v});
+    if (id != params.exclude) out.push_back({id, pyramidDistance(query, v, words_, pyramid_), &v});
   };
   if (params.exact || kind() == IndexKind::kExact || size() <= params.pool) {
     out.reserve(pyramids_.size());

@@ -45,7 +45,7 @@ const char* indexKindName(IndexKind kind);
 
 struct Candidate {
   int64_t id;
-  double distance;  // the exact pyramid distance (SPEC §4)
+  double distance;                 // the exact pyramid distance (SPEC §4)
   const Eigen::VectorXd* pyramid;  // the index's copy, valid until the index next changes
 };
 

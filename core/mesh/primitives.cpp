@@ -82,7 +82,8 @@ Mesh grid(int nx, int ny) {
   Mesh m;
   m.V.resize(nx * ny, 3);
   for (int j = 0; j < ny; ++j)
-    for (int i = 0; i < nx; ++i) m.V.row(j * nx + i) << double(i) / (nx - 1), double(j) / (ny - 1), 0;
+    for (int i = 0; i < nx; ++i)
+      m.V.row(j * nx + i) << double(i) / (nx - 1), double(j) / (ny - 1), 0;
   m.F.resize(2 * (nx - 1) * (ny - 1), 3);
   int f = 0;
   for (int j = 0; j + 1 < ny; ++j)

@@ -17,9 +17,9 @@
 namespace shape {
 
 struct ReadReport {
-  std::string format;                 // "off", "obj", "ply" or "stl"
-  int polygons_triangulated = 0;      // faces with more than 3 corners split into triangles
-  int degenerate_faces_dropped = 0;   // faces dropped for fewer than 3 distinct corners
+  std::string format;                // "off", "obj", "ply" or "stl"
+  int polygons_triangulated = 0;     // faces with more than 3 corners split into triangles
+  int degenerate_faces_dropped = 0;  // faces dropped for fewer than 3 distinct corners
 };
 
 // What a reader accepts; more is Error(kResourceExhausted), raised from a header's counts

@@ -63,10 +63,9 @@ Mesh repairMesh(const Mesh& in, MeshRepairs* report, std::vector<int>* vertex_ma
   for (int f = 0; f < in.numFaces(); ++f)
     for (int c = 0; c < 3; ++c)
       if (in.F(f, c) < 0 || in.F(f, c) >= nv)
-        throw Error(ErrorCode::kInvalidMesh,
-                    "face " + std::to_string(f) + " has vertex index " +
-                        std::to_string(in.F(f, c)) + ", out of range 0.." +
-                        std::to_string(nv - 1));
+        throw Error(ErrorCode::kInvalidMesh, "face " + std::to_string(f) + " has vertex index " +
+                                                 std::to_string(in.F(f, c)) + ", out of range 0.." +
+                                                 std::to_string(nv - 1));
 
   // Merge vertices at identical positions (exact comparison: welding by tolerance would
   // change the geometry of fine meshes).
@@ -131,8 +130,7 @@ Mesh repairMesh(const Mesh& in, MeshRepairs* report, std::vector<int>* vertex_ma
   out.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
   for (size_t f = 0; f < faces.size(); ++f)
     for (int c = 0; c < 3; ++c) out.F(static_cast<Eigen::Index>(f), c) = new_index[faces[f][c]];
-  if (!(surfaceArea(out) > 0))
-    throw Error(ErrorCode::kInvalidMesh, "the mesh has zero total area");
+  if (!(surfaceArea(out) > 0)) throw Error(ErrorCode::kInvalidMesh, "the mesh has zero total area");
   rep.components = countComponents(out);
   if (vertex_map) {
     vertex_map->assign(nv, -1);

@@ -113,8 +113,8 @@ Dataset readDataset(const std::string& folder, const std::string& labels_file) {
   } else {
     label_path = folderLabelFile(folder);
     if (label_path.empty())
-      throw Error(ErrorCode::kNotFound, "data set '" + folder +
-                                            "' has neither labels.tsv nor a .cla file");
+      throw Error(ErrorCode::kNotFound,
+                  "data set '" + folder + "' has neither labels.tsv nor a .cla file");
   }
 
   std::vector<std::pair<std::string, std::string>> pairs;  // file name, class
@@ -160,8 +160,8 @@ Dataset readDataset(const std::string& folder, const std::string& labels_file) {
   }
   for (const auto& [name, path] : files)
     if (!labelled.count(name))
-      throw Error(ErrorCode::kInvalidArgument, "mesh '" + path + "' has no label in '" +
-                                                   label_path.string() + "'");
+      throw Error(ErrorCode::kInvalidArgument,
+                  "mesh '" + path + "' has no label in '" + label_path.string() + "'");
   if (ds.items.empty()) throw Error(ErrorCode::kNotFound, "data set '" + folder + "' is empty");
   std::sort(ds.items.begin(), ds.items.end(), [](const DatasetItem& a, const DatasetItem& b) {
     return sortKey(a.name) < sortKey(b.name);
@@ -170,7 +170,8 @@ Dataset readDataset(const std::string& folder, const std::string& labels_file) {
 }
 
 std::map<std::string, std::string> readLabelMap(const std::string& path) {
-  if (!fs::exists(path)) throw Error(ErrorCode::kNotFound, "label file '" + path + "' does not exist");
+  if (!fs::exists(path))
+    throw Error(ErrorCode::kNotFound, "label file '" + path + "' does not exist");
   std::map<std::string, std::string> out;
   if (fs::path(path).extension() == ".cla") {
     for (const auto& [id, cls] : readClaFile(path)) {

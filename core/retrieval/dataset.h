@@ -10,16 +10,16 @@
 namespace shape {
 
 struct DatasetItem {
-  std::string path;   // the mesh file
-  std::string name;   // its file name
-  int label = -1;     // index into Dataset::classes
+  std::string path;  // the mesh file
+  std::string name;  // its file name
+  int label = -1;    // index into Dataset::classes
 };
 
 struct Dataset {
   std::string root;
-  std::vector<DatasetItem> items;     // sorted by the shape's id (T<id>) or file name
-  std::vector<std::string> classes;   // in order of first appearance in the label file
-  std::string label_source;           // the labels.tsv or .cla file used
+  std::vector<DatasetItem> items;    // sorted by the shape's id (T<id>) or file name
+  std::vector<std::string> classes;  // in order of first appearance in the label file
+  std::string label_source;          // the labels.tsv or .cla file used
 };
 
 // Reads a data set folder; `labels_file` names the label file explicitly (labels.tsv or

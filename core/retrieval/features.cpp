@@ -29,10 +29,10 @@ PreparedMesh readShapeMesh(const std::string& bytes, const std::string& format,
                     " vertices, above the limit of " + std::to_string(limits.max_vertices) +
                     " (server flag --max-vertices; or simplify it first)");
   if (pm.mesh.numVertices() < kMinShapeVertices)
-    throw Error(ErrorCode::kInvalidMesh,
-                "the mesh has " + std::to_string(pm.mesh.numVertices()) +
-                    " vertices after repair; a shape needs at least " +
-                    std::to_string(kMinShapeVertices) + " (e.g. a tetrahedron)");
+    throw Error(ErrorCode::kInvalidMesh, "the mesh has " + std::to_string(pm.mesh.numVertices()) +
+                                             " vertices after repair; a shape needs at least " +
+                                             std::to_string(kMinShapeVertices) +
+                                             " (e.g. a tetrahedron)");
   return pm;
 }
 

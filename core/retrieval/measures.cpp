@@ -79,15 +79,13 @@ RetrievalReport evaluateRetrieval(const Eigen::MatrixXd& D, const std::vector<in
     for (int i = 0; i < 20; ++i) rep.precision[i] += pr[i];
     Scores& cs = sums[labels[q]];
     cs.nn += s.nn, cs.ft += s.ft, cs.st += s.st, cs.e += s.e, cs.dcg += s.dcg;
-    rep.overall.nn += s.nn, rep.overall.ft += s.ft, rep.overall.st += s.st,
-        rep.overall.e += s.e, rep.overall.dcg += s.dcg;
+    rep.overall.nn += s.nn, rep.overall.ft += s.ft, rep.overall.st += s.st, rep.overall.e += s.e,
+        rep.overall.dcg += s.dcg;
     ++counted[labels[q]];
     ++queries;
   }
   if (queries == 0) return rep;
-  auto scale = [](Scores& s, double f) {
-    s.nn *= f, s.ft *= f, s.st *= f, s.e *= f, s.dcg *= f;
-  };
+  auto scale = [](Scores& s, double f) { s.nn *= f, s.ft *= f, s.st *= f, s.e *= f, s.dcg *= f; };
   scale(rep.overall, 1.0 / queries);
   for (double& p : rep.precision) p /= queries;
   for (size_t c = 0; c < class_names.size(); ++c)

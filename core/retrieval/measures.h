@@ -14,10 +14,10 @@ struct Scores {
 };
 
 struct RetrievalReport {
-  Scores overall;                          // mean over all queries (micro average)
-  std::map<std::string, Scores> per_class; // mean over the queries of each class
-  std::vector<double> recall;              // 0.05, 0.10, ..., 1.0
-  std::vector<double> precision;           // mean precision at each recall level
+  Scores overall;                           // mean over all queries (micro average)
+  std::map<std::string, Scores> per_class;  // mean over the queries of each class
+  std::vector<double> recall;               // 0.05, 0.10, ..., 1.0
+  std::vector<double> precision;            // mean precision at each recall level
   std::vector<Scores> per_query;
 };
 

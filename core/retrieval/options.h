@@ -15,8 +15,8 @@
 namespace shape {
 
 struct RetrievalOptions {
-  PrepareOptions prepare;          // decimation (0 = keep) and area normalisation
-  EigenOptions eigen;              // k = 150 eigenpairs
+  PrepareOptions prepare;  // decimation (0 = keep) and area normalisation
+  EigenOptions eigen;      // k = 150 eigenpairs
   // The point-signature channels: descriptor.type, then the fused ones (late fusion: each
   // gets its own vocabulary and histograms, weighted so that every channel contributes the
   // same mean distance; a shape's vector holds them side by side in every partition).
@@ -27,10 +27,10 @@ struct RetrievalOptions {
   // (core/fsg/), with these options.
   bool use_fsg = false;
   FsgOptions fsg;
-  VocabularyOptions vocabulary;    // 64 words per channel
-  Coding coding = Coding::kSoft;   // kernel codebook
-  PyramidOptions pyramid;          // levels, level combination, per-level metric
-  bool area_weighted = false;      // weight each vertex's code by its lumped mass
+  VocabularyOptions vocabulary;   // 64 words per channel
+  Coding coding = Coding::kSoft;  // kernel codebook
+  PyramidOptions pyramid;         // levels, level combination, per-level metric
+  bool area_weighted = false;     // weight each vertex's code by its lumped mass
   // Query expansion: rank by the mean of the query's distances and those of its m nearest
   // shapes, (d(q, x) + Σ_i d(n_i, x)) / (m + 1); 0 = plain distances. Not in the paper
   // (docs/design.md). A query-time option, so it is not part of describeOptions().

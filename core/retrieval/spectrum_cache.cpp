@@ -1,7 +1,5 @@
 #include "retrieval/spectrum_cache.h"
 
-#include "util/hash.h"
-
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -9,6 +7,8 @@
 #include <fstream>
 #include <random>
 #include <sstream>
+
+#include "util/hash.h"
 
 namespace fs = std::filesystem;
 
@@ -35,8 +35,8 @@ std::string SpectrumCache::key(const std::string& bytes, const PrepareOptions& p
   opts.precision(17);
   opts << "v1|faces=" << p.target_faces << "|norm=" << p.normalize_area << "|k=" << e.k
        << "|mass=" << static_cast<int>(e.mass) << "|shift=" << e.shift
-       << "|solver=" << static_cast<int>(e.solver) << "|block=" << e.block_size
-       << "|ncv=" << e.ncv << "|tol=" << e.tolerance << "|dense=" << e.dense_below;
+       << "|solver=" << static_cast<int>(e.solver) << "|block=" << e.block_size << "|ncv=" << e.ncv
+       << "|tol=" << e.tolerance << "|dense=" << e.dense_below;
   char buf[64];
   std::snprintf(buf, sizeof buf, "%016llx%016llx%08zx",
                 static_cast<unsigned long long>(fnv1a64(bytes)),

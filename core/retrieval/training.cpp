@@ -24,8 +24,8 @@ Vocabulary trainInHashOrder(const std::vector<TrainingShape>& shapes,
   std::vector<PyramidInput> inputs;
   inputs.reserve(order.size());
   for (size_t i : order)
-    inputs.push_back({shapes[i].descriptor, shapes[i].phi2,
-                      options.area_weighted ? shapes[i].mass : nullptr});
+    inputs.push_back(
+        {shapes[i].descriptor, shapes[i].phi2, options.area_weighted ? shapes[i].mass : nullptr});
   calibrateChannelWeights(v, inputs, options.coding, options.pyramid, cancel);
   return v;
 }

@@ -51,8 +51,8 @@ class BlockSolver {
   }
 
   // W(:, c0:c0+b) = T X(:, c0:c0+b).
-  void apply(const Eigen::VectorXd& sqrtM, const Eigen::Ref<const Eigen::MatrixXd>& X, Eigen::MatrixXd& W, int c0,
-             int b) const {
+  void apply(const Eigen::VectorXd& sqrtM, const Eigen::Ref<const Eigen::MatrixXd>& X,
+             Eigen::MatrixXd& W, int c0, int b) const {
     RowMajor Y(n_, b);
     for (int i = 0; i < n_; ++i)  // Y = P (M^1/2 X), Eigen's permutation convention
       for (int c = 0; c < b; ++c) Y(perm_[i], c) = sqrtM[i] * X(i, c0 + c);
@@ -271,7 +271,8 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
       wanted.resize(p);
       std::iota(wanted.begin(), wanted.end(), 0);
       std::sort(wanted.begin(), wanted.end(), [&](int a, int c) {
-        return options.nearest_to_sigma ? std::abs(theta[a]) > std::abs(theta[c]) : theta[a] > theta[c];
+        return options.nearest_to_sigma ? std::abs(theta[a]) > std::abs(theta[c])
+                                        : theta[a] > theta[c];
       });
       wanted.resize(k);
       const Eigen::MatrixXd Bj = H.block(p, j * b, b, b);
@@ -301,8 +302,9 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
   sw.lap();
   res.basis_size = p;
   // Ascending eigenvalues λ = σ + 1/θ.
-  std::sort(wanted.begin(), wanted.end(),
-            [&](int a, int c) { return options.sigma + 1.0 / theta[a] < options.sigma + 1.0 / theta[c]; });
+  std::sort(wanted.begin(), wanted.end(), [&](int a, int c) {
+    return options.sigma + 1.0 / theta[a] < options.sigma + 1.0 / theta[c];
+  });
   Eigen::MatrixXd Sw(p, k);
   res.values.resize(k);
   for (int i = 0; i < k; ++i) {
@@ -329,9 +331,9 @@ BlockLanczosResult blockLanczosSmallest(const Sparse& C, const Eigen::VectorXd& 
       const int below = static_cast<int>((indef.vectorD().array() < 0).count());
       if (below != cut) {
         res.converged = false;
-        res.message = "the inertia count found " + std::to_string(below) +
-                      " eigenvalues below " + std::to_string(tau) + " but the solver " +
-                      std::to_string(cut) + " (a repeated eigenvalue was missed)";
+        res.message = "the inertia count found " + std::to_string(below) + " eigenvalues below " +
+                      std::to_string(tau) + " but the solver " + std::to_string(cut) +
+                      " (a repeated eigenvalue was missed)";
       }
     }
   }
@@ -387,7 +389,8 @@ BlockLanczosResult blockLanczosSliced(const Sparse& C, const Eigen::VectorXd& M,
     double best = 0;
     for (int i = 0; i + 1 < static_cast<int>(merged.size()); ++i) {
       if (merged[i].first <= lo) continue;
-      const double gap = (merged[i + 1].first - merged[i].first) / std::max(1e-300, merged[i + 1].first);
+      const double gap =
+          (merged[i + 1].first - merged[i].first) / std::max(1e-300, merged[i + 1].first);
       if (gap > best) best = gap, cut = i;
     }
     if (profile)
@@ -398,7 +401,8 @@ BlockLanczosResult blockLanczosSliced(const Sparse& C, const Eigen::VectorXd& M,
     merged.resize(cut + 1);
     checks.push_back({tau, cut + 1});
     for (int i = 0; i < want[sl]; ++i)
-      if (part[sl].values[i] > tau) merged.emplace_back(part[sl].values[i], part[sl].vectors.col(i));
+      if (part[sl].values[i] > tau)
+        merged.emplace_back(part[sl].values[i], part[sl].vectors.col(i));
   }
   if (static_cast<int>(merged.size()) < k + 1) return single("the top slice stops short of k");
   // Sylvester's law of inertia at every join and in the widest gap among the last values (a

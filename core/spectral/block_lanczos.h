@@ -36,12 +36,12 @@ struct BlockLanczosOptions {
 };
 
 struct BlockLanczosResult {
-  Eigen::VectorXd values;    // k eigenvalues, ascending
-  Eigen::MatrixXd vectors;   // #V by k, M-orthonormal
-  int basis_size = 0;        // Krylov basis size at convergence
-  int solves = 0;            // applications of T (one per column)
+  Eigen::VectorXd values;   // k eigenvalues, ascending
+  Eigen::MatrixXd vectors;  // #V by k, M-orthonormal
+  int basis_size = 0;       // Krylov basis size at convergence
+  int solves = 0;           // applications of T (one per column)
   bool converged = false;
-  std::string message;       // why it did not converge, when it did not
+  std::string message;  // why it did not converge, when it did not
 };
 
 // Smallest k eigenpairs; never throws on non-convergence (see `converged`, `message`), throws

@@ -17,20 +17,20 @@ enum class EigenSolver {
 };
 
 struct EigenOptions {
-  int k = 150;                 // eigenpairs wanted (paper 150, authors' code 200); capped at n-1
+  int k = 150;  // eigenpairs wanted (paper 150, authors' code 200); capped at n-1
   MassType mass = MassType::kBarycentric;  // lumped mass variant
-  double shift = -0.01;        // shift-invert σ, for a unit-area mesh (scaled by 1/area)
+  double shift = -0.01;  // shift-invert σ, for a unit-area mesh (scaled by 1/area)
   EigenSolver solver = EigenSolver::kBlockLanczos;
-  int block_size = 6;          // block Lanczos block size (largest safe multiplicity)
-  int slices = 2;              // block Lanczos: >= 2 = that many slices of the spectrum
-                               // (verified by inertia counts); 1 = one solve
-  int concurrent_slices = 2;   // slices solved at once, one thread each (1 = one after the
-                               // other, each on every core); the numbers do not depend on it
-  int ncv = 0;                 // Spectra's Krylov subspace size; 0 = max(2k+1, k+40)
-  int max_restarts = 1000;     // Spectra's restarts before giving up
-  double tolerance = 1e-10;    // Spectra: relative Ritz-value tolerance; block Lanczos:
-                               // 10 x this bounds ‖Ty - θy‖ / θ
-  int dense_below = 800;       // meshes with fewer vertices use a dense solver (exact, faster)
+  int block_size = 6;         // block Lanczos block size (largest safe multiplicity)
+  int slices = 2;             // block Lanczos: >= 2 = that many slices of the spectrum
+                              // (verified by inertia counts); 1 = one solve
+  int concurrent_slices = 2;  // slices solved at once, one thread each (1 = one after the
+                              // other, each on every core); the numbers do not depend on it
+  int ncv = 0;                // Spectra's Krylov subspace size; 0 = max(2k+1, k+40)
+  int max_restarts = 1000;    // Spectra's restarts before giving up
+  double tolerance = 1e-10;   // Spectra: relative Ritz-value tolerance; block Lanczos:
+                              // 10 x this bounds ‖Ty - θy‖ / θ
+  int dense_below = 800;      // meshes with fewer vertices use a dense solver (exact, faster)
   double max_relative_residual = 1e-6;  // a larger residual is reported as a failure
   bool profile = false;                 // block Lanczos: print each stage's time to stderr
 };
@@ -39,16 +39,16 @@ struct EigenOptions {
 // closed connected mesh (the constant pair is KEPT; callers that skip it say so);
 // eigenvectors M-orthonormal (ΦᵀMΦ = I), the sign of each is arbitrary.
 struct Eigenbasis {
-  Eigen::VectorXd values;    // k eigenvalues, ascending
-  Eigen::MatrixXd vectors;   // #V by k, column l is φ_l
-  Eigen::VectorXd mass;      // #V lumped mass diagonal the basis is orthonormal in
-  double max_residual = 0;   // max_l ‖Cφ_l - λ_l Mφ_l‖₂ (absolute, unit-area scale)
-  double relative_residual = 0;     // max_l ‖Cφ_l - λ_l Mφ_l‖₂ / (‖C‖₁ ‖φ_l‖₂)
+  Eigen::VectorXd values;        // k eigenvalues, ascending
+  Eigen::MatrixXd vectors;       // #V by k, column l is φ_l
+  Eigen::VectorXd mass;          // #V lumped mass diagonal the basis is orthonormal in
+  double max_residual = 0;       // max_l ‖Cφ_l - λ_l Mφ_l‖₂ (absolute, unit-area scale)
+  double relative_residual = 0;  // max_l ‖Cφ_l - λ_l Mφ_l‖₂ / (‖C‖₁ ‖φ_l‖₂)
   double orthonormality_error = 0;  // max |ΦᵀMΦ - I|
-  std::string method;        // "dense", "block-lanczos" or "spectra-lanczos"
-  int restarts = 0;          // Spectra's restarts (0 otherwise)
-  int operator_applications = 0;  // applications of (C - σM)^-1 (0 for dense)
-  int basis_size = 0;        // Krylov basis size (block Lanczos)
+  std::string method;               // "dense", "block-lanczos" or "spectra-lanczos"
+  int restarts = 0;                 // Spectra's restarts (0 otherwise)
+  int operator_applications = 0;    // applications of (C - σM)^-1 (0 for dense)
+  int basis_size = 0;               // Krylov basis size (block Lanczos)
 
   int size() const { return static_cast<int>(values.size()); }
 };

@@ -55,9 +55,8 @@ Eigen::VectorXd lumpedMass(const Mesh& mesh, MassType type) {
         const Eigen::Vector3d u = p[(q + 1) % 3] - p[q], v = p[(q + 2) % 3] - p[q];
         return u.dot(v) / u.cross(v).norm();
       };
-      m[mesh.F(f, c)] += ((p[a] - p[c]).squaredNorm() * cotAt(b) +
-                          (p[b] - p[c]).squaredNorm() * cotAt(a)) /
-                         8.0;
+      m[mesh.F(f, c)] +=
+          ((p[a] - p[c]).squaredNorm() * cotAt(b) + (p[b] - p[c]).squaredNorm() * cotAt(a)) / 8.0;
     }
   }
   return m;

@@ -105,10 +105,14 @@ std::string toBlob(const double* data, size_t count) {
 std::string escape(const std::string& s) {
   std::string out;
   for (char c : s) {
-    if (c == '\\') out += "\\\\";
-    else if (c == '\n') out += "\\n";
-    else if (c == '=') out += "\\e";
-    else out += c;
+    if (c == '\\')
+      out += "\\\\";
+    else if (c == '\n')
+      out += "\\n";
+    else if (c == '=')
+      out += "\\e";
+    else
+      out += c;
   }
   return out;
 }
@@ -148,8 +152,8 @@ std::string encodeRepairs(const StoredRepairs& r) {
 StoredRepairs decodeRepairs(const std::string& text) {
   StoredRepairs r;
   std::istringstream s(text);
-  s >> r.duplicate_vertices >> r.unreferenced_vertices >> r.degenerate_faces >>
-      r.duplicate_faces >> r.components >> r.triangulated;
+  s >> r.duplicate_vertices >> r.unreferenced_vertices >> r.degenerate_faces >> r.duplicate_faces >>
+      r.components >> r.triangulated;
   return r;
 }
 
@@ -163,9 +167,15 @@ class Statement {
       throw Error(ErrorCode::kIo, std::string("database: ") + sqlite3_errmsg(db));
   }
   ~Statement() { sqlite3_finalize(stmt_); }
-  Statement& bind(int i, int64_t v) { check(sqlite3_bind_int64(stmt_, i, v)); return *this; }
+  Statement& bind(int i, int64_t v) {
+    check(sqlite3_bind_int64(stmt_, i, v));
+    return *this;
+  }
   Statement& bind(int i, int v) { return bind(i, static_cast<int64_t>(v)); }
-  Statement& bind(int i, double v) { check(sqlite3_bind_double(stmt_, i, v)); return *this; }
+  Statement& bind(int i, double v) {
+    check(sqlite3_bind_double(stmt_, i, v));
+    return *this;
+  }
   Statement& bind(int i, const std::string& v) {
     check(sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT));
     return *this;
@@ -174,7 +184,10 @@ class Statement {
     check(sqlite3_bind_blob64(stmt_, i, v.data(), v.size(), SQLITE_TRANSIENT));
     return *this;
   }
-  Statement& null(int i) { check(sqlite3_bind_null(stmt_, i)); return *this; }
+  Statement& null(int i) {
+    check(sqlite3_bind_null(stmt_, i));
+    return *this;
+  }
   // True while there is a row.
   bool step() {
     const int rc = sqlite3_step(stmt_);
@@ -212,13 +225,15 @@ class Statement {
     Eigen::MatrixXd m(rows, cols);
     if (sqlite3_column_bytes(stmt_, c) != static_cast<int>(rows * cols * sizeof(double)))
       throw Error(ErrorCode::kIo, "database: a stored matrix has the wrong size (corrupt row)");
-    if (rows > 0 && cols > 0) std::memcpy(m.data(), sqlite3_column_blob(stmt_, c), rows * cols * sizeof(double));
+    if (rows > 0 && cols > 0)
+      std::memcpy(m.data(), sqlite3_column_blob(stmt_, c), rows * cols * sizeof(double));
     return m;
   }
 
  private:
   void check(int rc) {
-    if (rc != SQLITE_OK) throw Error(ErrorCode::kIo, std::string("database: ") + sqlite3_errmsg(db_));
+    if (rc != SQLITE_OK)
+      throw Error(ErrorCode::kIo, std::string("database: ") + sqlite3_errmsg(db_));
   }
   sqlite3* db_;
   sqlite3_stmt* stmt_ = nullptr;
@@ -263,12 +278,14 @@ struct Store::Impl {
     return std::nullopt;
   }
   void bumpGeneration() {
-    exec("INSERT INTO meta(key, value) VALUES('generation', '1') ON CONFLICT(key) DO UPDATE "
-         "SET value = CAST(value AS INTEGER) + 1");
+    exec(
+        "INSERT INTO meta(key, value) VALUES('generation', '1') ON CONFLICT(key) DO UPDATE "
+        "SET value = CAST(value AS INTEGER) + 1");
   }
   void insertHistograms(int64_t vocabulary_id,
                         const std::vector<std::pair<int64_t, Eigen::VectorXd>>& histograms) {
-    Statement st(db, "INSERT OR REPLACE INTO histograms(shape_id, vocabulary_id, data) VALUES(?,?,?)");
+    Statement st(db,
+                 "INSERT OR REPLACE INTO histograms(shape_id, vocabulary_id, data) VALUES(?,?,?)");
     for (const auto& [id, h] : histograms) {
       st.reset();
       st.bind(1, id).bind(2, vocabulary_id).blob(3, toBlob(h.data(), h.size())).run();
@@ -335,7 +352,9 @@ std::string Store::meta(const std::string& key) {
 
 void Store::setMeta(const std::string& key, const std::string& value) {
   std::lock_guard<std::mutex> lock(impl_->mutex);
-  Statement st(impl_->db, "INSERT INTO meta(key, value) VALUES(?, ?) ON CONFLICT(key) DO UPDATE SET value = excluded.value");
+  Statement st(impl_->db,
+               "INSERT INTO meta(key, value) VALUES(?, ?) ON CONFLICT(key) DO UPDATE SET value = "
+               "excluded.value");
   st.bind(1, key).bind(2, value).run();
 }
 
@@ -376,25 +395,38 @@ int64_t Store::insertShape(const ShapeRecord& shape, const std::string& mesh_byt
     Statement ins(impl_->db,
                   "INSERT INTO shapes(name, label, metadata, format, content_hash, mesh, "
                   "vertices, faces, repairs, created_at) VALUES(?,?,?,?,?,?,?,?,?,?)");
-    ins.bind(1, shape.name).bind(2, shape.label).bind(3, encodeMap(shape.metadata))
-        .bind(4, shape.format).bind(5, hash).blob(6, mesh_bytes).bind(7, shape.vertices)
-        .bind(8, shape.faces).bind(9, encodeRepairs(shape.repairs)).bind(10, nowUtc()).run();
+    ins.bind(1, shape.name)
+        .bind(2, shape.label)
+        .bind(3, encodeMap(shape.metadata))
+        .bind(4, shape.format)
+        .bind(5, hash)
+        .blob(6, mesh_bytes)
+        .bind(7, shape.vertices)
+        .bind(8, shape.faces)
+        .bind(9, encodeRepairs(shape.repairs))
+        .bind(10, nowUtc())
+        .run();
     const int64_t id = sqlite3_last_insert_rowid(impl_->db);
     Statement sp(impl_->db,
                  "INSERT INTO spectra(shape_id, k, n, eigenvalues, phi2, mass, vectors, "
                  "max_residual) VALUES(?,?,?,?,?,?,?,?)");
-    sp.bind(1, id).bind(2, static_cast<int>(f.eigenvalues.size()))
+    sp.bind(1, id)
+        .bind(2, static_cast<int>(f.eigenvalues.size()))
         .bind(3, static_cast<int>(f.phi2.size()))
         .blob(4, toBlob(f.eigenvalues.data(), f.eigenvalues.size()))
         .blob(5, toBlob(f.phi2.data(), f.phi2.size()))
         .blob(6, toBlob(f.mass.data(), f.mass.size()));
-    if (f.vectors.size()) sp.blob(7, toBlob(f.vectors.data(), f.vectors.size()));
-    else sp.null(7);
+    if (f.vectors.size())
+      sp.blob(7, toBlob(f.vectors.data(), f.vectors.size()));
+    else
+      sp.null(7);
     sp.bind(8, f.max_residual).run();
     Statement de(impl_->db, "INSERT INTO descriptors(shape_id, rows, cols, data) VALUES(?,?,?,?)");
-    de.bind(1, id).bind(2, static_cast<int>(f.descriptor.rows()))
+    de.bind(1, id)
+        .bind(2, static_cast<int>(f.descriptor.rows()))
         .bind(3, static_cast<int>(f.descriptor.cols()))
-        .blob(4, toBlob(f.descriptor.data(), f.descriptor.size())).run();
+        .blob(4, toBlob(f.descriptor.data(), f.descriptor.size()))
+        .run();
     if (histogram && vocabulary_id > 0) impl_->insertHistograms(vocabulary_id, {{id, *histogram}});
     impl_->bumpGeneration();
     return id;
@@ -427,8 +459,7 @@ ShapeRecord readShape(Statement& st) {
 
 ShapeRecord Store::getShape(int64_t id, bool with_mesh) {
   std::lock_guard<std::mutex> lock(impl_->mutex);
-  const std::string sql = std::string("SELECT ") + kShapeColumns +
-                          (with_mesh ? ", s.mesh" : "") +
+  const std::string sql = std::string("SELECT ") + kShapeColumns + (with_mesh ? ", s.mesh" : "") +
                           " FROM shapes s LEFT JOIN spectra p ON p.shape_id = s.id WHERE s.id = ?";
   Statement st(impl_->db, sql.c_str());
   st.bind(1, id);
@@ -442,9 +473,10 @@ std::vector<ShapeRecord> Store::listShapes(int64_t after_id, int limit, const st
                                            int64_t* total) {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   const std::string filter = label.empty() ? "" : " AND s.label = ?2";
-  const std::string sql = std::string("SELECT ") + kShapeColumns +
-                          " FROM shapes s LEFT JOIN spectra p ON p.shape_id = s.id WHERE s.id > ?1" +
-                          filter + " ORDER BY s.id LIMIT ?3";
+  const std::string sql =
+      std::string("SELECT ") + kShapeColumns +
+      " FROM shapes s LEFT JOIN spectra p ON p.shape_id = s.id WHERE s.id > ?1" + filter +
+      " ORDER BY s.id LIMIT ?3";
   Statement st(impl_->db, sql.c_str());
   st.bind(1, after_id).bind(3, limit);
   if (!label.empty()) st.bind(2, label);
@@ -482,7 +514,8 @@ int64_t Store::countLabelled() {
   return st.step() ? st.i64(0) : 0;
 }
 
-std::vector<std::pair<int64_t, ShapeFeatures>> Store::loadFeatures(const std::vector<int64_t>& only) {
+std::vector<std::pair<int64_t, ShapeFeatures>> Store::loadFeatures(
+    const std::vector<int64_t>& only) {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   Statement st(impl_->db,
                "SELECT s.id, p.eigenvalues, p.phi2, p.mass, p.max_residual, d.rows, d.cols, d.data "
@@ -530,16 +563,27 @@ int64_t Store::insertVocabulary(const VocabularyRecord& v,
                  "max_iterations, max_samples, seed, normalize_rows, descriptor, words, active, "
                  "coding, levels, combine, distance, area_weighted, options, channels) "
                  "VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,0,?,?,?,?,?,?,?)");
-    st.bind(1, nowUtc()).bind(2, w.size()).bind(3, w.dimension()).bind(4, w.s)
-        .bind(5, w.samples).bind(6, w.inertia).bind(7, w.options.restarts)
-        .bind(8, w.options.max_iterations).bind(9, w.options.max_samples)
-        .bind(10, static_cast<int64_t>(w.options.seed)).bind(11, w.options.normalize_rows ? 1 : 0)
-        .bind(12, w.descriptor).blob(13, toBlob(w.words.data(), w.words.size()))
-        .bind(14, std::string(codingName(v.coding))).bind(15, v.pyramid.levels)
+    st.bind(1, nowUtc())
+        .bind(2, w.size())
+        .bind(3, w.dimension())
+        .bind(4, w.s)
+        .bind(5, w.samples)
+        .bind(6, w.inertia)
+        .bind(7, w.options.restarts)
+        .bind(8, w.options.max_iterations)
+        .bind(9, w.options.max_samples)
+        .bind(10, static_cast<int64_t>(w.options.seed))
+        .bind(11, w.options.normalize_rows ? 1 : 0)
+        .bind(12, w.descriptor)
+        .blob(13, toBlob(w.words.data(), w.words.size()))
+        .bind(14, std::string(codingName(v.coding)))
+        .bind(15, v.pyramid.levels)
         .bind(16, std::string(combineName(v.pyramid.combine)))
         .bind(17, std::string(histogramDistanceName(v.pyramid.distance)))
-        .bind(18, v.area_weighted ? 1 : 0).bind(19, v.options)
-        .bind(20, channelsToString(w.channels)).run();
+        .bind(18, v.area_weighted ? 1 : 0)
+        .bind(19, v.options)
+        .bind(20, channelsToString(w.channels))
+        .run();
     const int64_t id = sqlite3_last_insert_rowid(impl_->db);
     impl_->insertHistograms(id, histograms);
     if (activate) {
@@ -653,8 +697,8 @@ std::vector<ShapeRecord> Store::catalog() {
   return out;
 }
 
-void Store::insertSyntheticShapes(
-    const std::vector<std::pair<std::string, Eigen::VectorXd>>& named, int64_t vocabulary_id) {
+void Store::insertSyntheticShapes(const std::vector<std::pair<std::string, Eigen::VectorXd>>& named,
+                                  int64_t vocabulary_id) {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   impl_->transaction([&] {
     Statement ins(impl_->db,
@@ -668,8 +712,10 @@ void Store::insertSyntheticShapes(
       const std::string placeholder = "synthetic " + name;
       ins.bind(1, name).bind(2, contentHash(placeholder)).blob(3, placeholder).bind(4, now).run();
       h.reset();
-      h.bind(1, static_cast<int64_t>(sqlite3_last_insert_rowid(impl_->db))).bind(2, vocabulary_id)
-          .blob(3, toBlob(histogram.data(), histogram.size())).run();
+      h.bind(1, static_cast<int64_t>(sqlite3_last_insert_rowid(impl_->db)))
+          .bind(2, vocabulary_id)
+          .blob(3, toBlob(histogram.data(), histogram.size()))
+          .run();
     }
     impl_->bumpGeneration();
   });

@@ -31,8 +31,8 @@
 namespace shape {
 
 struct StoredRepairs {
-  int duplicate_vertices = 0, unreferenced_vertices = 0, degenerate_faces = 0,
-      duplicate_faces = 0, components = 0, triangulated = 0;
+  int duplicate_vertices = 0, unreferenced_vertices = 0, degenerate_faces = 0, duplicate_faces = 0,
+      components = 0, triangulated = 0;
 };
 
 // A shape as stored (without the numeric features).
@@ -44,8 +44,8 @@ struct ShapeRecord {
   int vertices = 0, faces = 0;
   StoredRepairs repairs;
   int64_t mesh_bytes = 0;
-  std::string mesh;          // the file; filled only when asked for
-  std::string created_at;    // UTC ISO 8601
+  std::string mesh;        // the file; filled only when asked for
+  std::string created_at;  // UTC ISO 8601
   int eigenpairs = 0;
   double max_residual = 0;
 };
@@ -57,10 +57,10 @@ struct VocabularyRecord {
   Coding coding = Coding::kSoft;
   PyramidOptions pyramid;
   bool area_weighted = false;
-  std::string options;       // one-line description of every option (describeOptions)
+  std::string options;  // one-line description of every option (describeOptions)
   std::string created_at;
   bool active = false;
-  int histograms = 0;        // shapes with a histogram under it
+  int histograms = 0;  // shapes with a histogram under it
 };
 
 class Store {
@@ -95,7 +95,7 @@ class Store {
   ShapeRecord getShape(int64_t id, bool with_mesh);  // Error(kNotFound) for an unknown id
   std::vector<ShapeRecord> listShapes(int64_t after_id, int limit, const std::string& label,
                                       int64_t* total);
-  void deleteShape(int64_t id);                        // Error(kNotFound); cascades
+  void deleteShape(int64_t id);  // Error(kNotFound); cascades
   int64_t countShapes();
   int64_t countLabelled();
   // Every shape's features, by increasing id (ids returned alongside).

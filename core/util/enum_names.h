@@ -33,8 +33,8 @@ template <class E, std::size_t N>
 E parseEnum(const EnumName<E> (&table)[N], const std::string& name, const char* what) {
   for (const EnumName<E>& e : table)
     if (name == e.name) return e.value;
-  throw Error(ErrorCode::kInvalidArgument, std::string("unknown ") + what + " '" + name +
-                                               "' (use " + enumNameList(table) + ")");
+  throw Error(ErrorCode::kInvalidArgument,
+              std::string("unknown ") + what + " '" + name + "' (use " + enumNameList(table) + ")");
 }
 
 // The name of `value` (every enumerator has one row; an out-of-range value gets "?").

@@ -14,17 +14,17 @@
 namespace shape {
 
 enum class ErrorCode {
-  kInvalidArgument,    // a parameter or request is malformed (bad option value, bad flag)
-  kInvalidMesh,        // the mesh cannot be used: no faces, NaN coordinates, bad indices, ...
-  kNotFound,           // an id, file or name does not exist
-  kNotTrained,         // an operation needs a vocabulary (or other trained state) first
-  kNumericalFailure,   // a solver did not converge or produced an unusable result
-  kIo,                 // reading or writing a file or database failed
-  kResourceExhausted,  // a request or input is larger than the configured limit
-  kFailedPrecondition, // the state does not allow it yet (e.g. training an empty collection)
-  kCancelled,          // the caller cancelled or its deadline passed; nothing was changed
-  kUnavailable,        // the service is shutting down and takes no new work
-  kInternal,           // anything else; a bug if it happens
+  kInvalidArgument,     // a parameter or request is malformed (bad option value, bad flag)
+  kInvalidMesh,         // the mesh cannot be used: no faces, NaN coordinates, bad indices, ...
+  kNotFound,            // an id, file or name does not exist
+  kNotTrained,          // an operation needs a vocabulary (or other trained state) first
+  kNumericalFailure,    // a solver did not converge or produced an unusable result
+  kIo,                  // reading or writing a file or database failed
+  kResourceExhausted,   // a request or input is larger than the configured limit
+  kFailedPrecondition,  // the state does not allow it yet (e.g. training an empty collection)
+  kCancelled,           // the caller cancelled or its deadline passed; nothing was changed
+  kUnavailable,         // the service is shutting down and takes no new work
+  kInternal,            // anything else; a bug if it happens
 };
 
 // Stable lower-case name of a code ("invalid_mesh"), for logs and JSON output.
@@ -32,8 +32,7 @@ const char* errorCodeName(ErrorCode code);
 
 class Error : public std::runtime_error {
  public:
-  Error(ErrorCode code, const std::string& message)
-      : std::runtime_error(message), code_(code) {}
+  Error(ErrorCode code, const std::string& message) : std::runtime_error(message), code_(code) {}
   ErrorCode code() const { return code_; }
 
  private:
