@@ -10,6 +10,7 @@ add_library(shape_mesh
   mesh/read_mesh.cpp
   mesh/repair_mesh.cpp
   mesh/decimate_mesh.cpp
+  mesh/mesh_topology.cpp
   mesh/prepare_mesh.cpp
   mesh/primitives.cpp
   mesh/write_mesh.cpp)

@@ -1,9 +1,13 @@
 // Mesh input: formats, the broken-mesh folder, repairs, normalisation and decimation.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <iostream>
+#include <map>
 
 #include "mesh/decimate_mesh.h"
+#include "mesh/mesh_topology.h"
 #include "mesh/prepare_mesh.h"
 #include "mesh/primitives.h"
 #include "mesh/write_mesh.h"
@@ -168,6 +172,121 @@ TEST(MeshPrepare, NormalisesAreaAndCentres) {
   EXPECT_NEAR(surfaceArea(p.mesh), 1.0, 1e-12);
   EXPECT_LT(p.mesh.V.colwise().mean().norm(), 1e-9);
   EXPECT_NEAR(p.original_area, surfaceArea(s), 1e-9);
+}
+
+// Per-vertex normals (area-weighted face normals).
+RowMatrixX3d vertexNormals(const Mesh& m) {
+  RowMatrixX3d N = RowMatrixX3d::Zero(m.numVertices(), 3);
+  for (int f = 0; f < m.numFaces(); ++f) {
+    const Eigen::RowVector3d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)),
+                             c = m.V.row(m.F(f, 2));
+    const Eigen::RowVector3d n = (b - a).cross(c - a);
+    for (int k = 0; k < 3; ++k) N.row(m.F(f, k)) += n;
+  }
+  for (int v = 0; v < m.numVertices(); ++v) N.row(v).normalize();
+  return N;
+}
+
+// Faces of `coarse` that face against the surface they replace: against the sum of the
+// original normals at their three corners. Decimation by halfedge collapse keeps every
+// remaining vertex where it was, so each corner is an original vertex (found by position).
+int flippedFaces(const Mesh& original, const Mesh& coarse) {
+  const RowMatrixX3d N = vertexNormals(original);
+  std::map<std::array<double, 3>, int> at;
+  for (int v = 0; v < original.numVertices(); ++v)
+    at[{original.V(v, 0), original.V(v, 1), original.V(v, 2)}] = v;
+  int flipped = 0;
+  for (int f = 0; f < coarse.numFaces(); ++f) {
+    const Eigen::RowVector3d a = coarse.V.row(coarse.F(f, 0)), b = coarse.V.row(coarse.F(f, 1)),
+                             c = coarse.V.row(coarse.F(f, 2));
+    Eigen::RowVector3d expected = Eigen::RowVector3d::Zero();
+    for (int k = 0; k < 3; ++k) {
+      const int v = coarse.F(f, k);
+      auto it = at.find({coarse.V(v, 0), coarse.V(v, 1), coarse.V(v, 2)});
+      EXPECT_NE(it, at.end()) << "vertex " << v << " is not an original vertex";
+      if (it != at.end()) expected += N.row(it->second);
+    }
+    if ((b - a).cross(c - a).dot(expected) < 0) ++flipped;
+  }
+  return flipped;
+}
+
+// Interior edges where the surface folds back on itself: the two faces' normals more than
+// 120° apart (a face flipped over its neighbour).
+int foldedEdges(const Mesh& m) {
+  std::map<std::pair<int, int>, std::vector<int>> faces_of;
+  for (int f = 0; f < m.numFaces(); ++f)
+    for (int c = 0; c < 3; ++c) {
+      const int a = m.F(f, c), b = m.F(f, (c + 1) % 3);
+      faces_of[{std::min(a, b), std::max(a, b)}].push_back(f);
+    }
+  auto normal = [&](int f) {
+    const Eigen::RowVector3d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
+    return Eigen::RowVector3d((b - a).cross(c - a).normalized());
+  };
+  int folded = 0;
+  for (const auto& [edge, faces] : faces_of)
+    if (faces.size() == 2 && normal(faces[0]).dot(normal(faces[1])) < -0.5) ++folded;
+  return folded;
+}
+
+// What decimation must keep: the topology, manifoldness, a coherent orientation, and every
+// face facing the way the surface it replaces faced.
+// `flip_share`: the share of faces allowed to face against their corners' original normals
+// (0 on smooth shapes; on scanned detail finer than the target's faces, such as fingers a
+// face wide, the corners' normals disagree among themselves).
+void expectCleanDecimation(const Mesh& original, const Mesh& coarse, int target,
+                           const std::string& what, double flip_share = 0) {
+  const MeshTopology before = meshTopology(original), after = meshTopology(coarse);
+  EXPECT_LE(coarse.numFaces(), target) << what;
+  EXPECT_GE(coarse.numFaces(), target * 9 / 10) << what;
+  EXPECT_EQ(after.euler(), before.euler()) << what;
+  EXPECT_EQ(after.components, before.components) << what;
+  EXPECT_EQ(after.boundary_edges > 0, before.boundary_edges > 0) << what;
+  EXPECT_TRUE(after.manifold()) << what << ": " << after.nonmanifold_edges << " edges, "
+                                << after.nonmanifold_vertices << " vertices";
+  EXPECT_EQ(after.inconsistent_edges, 0) << what;
+  const int flipped = flippedFaces(original, coarse);
+  EXPECT_LE(flipped, flip_share * coarse.numFaces()) << what;
+  std::cout << what << ": " << coarse.numFaces() << " faces, " << flipped
+            << " against their corners' normals; folded edges (> 120°) " << foldedEdges(original)
+            << " before, " << foldedEdges(coarse) << " after\n";
+  const Eigen::VectorXd areas = faceAreas(coarse);
+  EXPECT_GT(areas.minCoeff(), 1e-12 * areas.sum()) << what << ": a degenerate face";
+}
+
+TEST(MeshDecimate, KeepsTopologyManifoldnessAndOrientation) {
+  // Genus 0, genus 1, an open grid (a disc), two components of very different size, and a
+  // bumpy sphere with slivers (a thin band of needle triangles).
+  Mesh bumpy = icosphere(5);  // 20,480 faces
+  for (int v = 0; v < bumpy.numVertices(); ++v) {
+    const Eigen::RowVector3d p = bumpy.V.row(v);
+    bumpy.V.row(v) = p * (1 + 0.2 * std::sin(5 * p.x()) * std::cos(3 * p.y()));
+  }
+  Mesh slivers = icosphere(4);
+  for (int v = 0; v < slivers.numVertices(); ++v)
+    if (std::abs(slivers.V(v, 2)) < 0.3) slivers.V(v, 2) *= 0.02;  // squash a band flat
+  Mesh pair = icosphere(4);
+  Mesh small = icosphere(1);
+  small.V = (small.V * 0.05).rowwise() + Eigen::RowVector3d(3, 0, 0);
+  pair = test::disjointUnion({pair, small});
+  const std::vector<std::pair<std::string, Mesh>> cases = {
+      {"bumpy sphere", bumpy},
+      {"torus", torus(1.0, 0.3, 120, 60)},
+      {"grid", grid(60, 60)},
+      {"two components", pair},
+      {"slivers", slivers}};
+  for (const auto& [what, m] : cases) expectCleanDecimation(m, decimateMesh(m, 2000), 2000, what);
+}
+
+TEST(MeshDecimate, TOSCAMeshesTo2000FacesStayClean) {
+  const auto dir = test::unpackedDataset("tosca-hires");
+  if (dir.empty()) GTEST_SKIP() << "tosca-hires is absent (../shared/data/unpack tosca-hires)";
+  // The smallest and the largest character, and two in between.
+  for (const char* name : {"wolf0.off", "cat0.off", "centaur0.off", "david0.off"}) {
+    const PreparedMesh p = loadMesh((dir / "meshes" / name).string());
+    expectCleanDecimation(p.mesh, decimateMesh(p.mesh, 2000), 2000, name, 0.01);
+  }
 }
 
 TEST(MeshPrepare, DecimatesToTheTargetAndStaysClosed) {

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -28,6 +29,22 @@ inline std::filesystem::path shrecDir() {
   if (s.empty()) return {};
   const auto d = s / "data" / "shrec11-simplified";
   return std::filesystem::exists(d / "meshes") ? d : std::filesystem::path();
+}
+
+// A packed data set of ../shared/data unpacked by its own `unpack` script (once, into its
+// cache folder), or "" when the data or the script is absent.
+inline std::filesystem::path unpackedDataset(const std::string& name) {
+  const auto s = sharedDir();
+  if (s.empty() || !std::filesystem::exists(s / "data" / "unpack")) return {};
+  const std::string command = "'" + (s / "data" / "unpack").string() + "' " + name + " 2>/dev/null";
+  FILE* pipe = popen(command.c_str(), "r");
+  if (!pipe) return {};
+  std::string out;
+  char buffer[4096];
+  while (size_t n = fread(buffer, 1, sizeof buffer, pipe)) out.append(buffer, n);
+  if (pclose(pipe) != 0) return {};
+  while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
+  return std::filesystem::exists(out) ? std::filesystem::path(out) : std::filesystem::path();
 }
 
 // A fresh folder under the system temp dir, removed when the object dies.

@@ -4,6 +4,7 @@
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <OpenMesh/Tools/Decimater/DecimaterT.hh>
+#include <OpenMesh/Tools/Decimater/ModNormalFlippingT.hh>
 #include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
 #include <vector>
 
@@ -16,6 +17,7 @@ struct DoubleTraits : public OpenMesh::DefaultTraits {
   using Normal = OpenMesh::Vec3d;
 };
 using TriMesh = OpenMesh::TriMesh_ArrayKernelT<DoubleTraits>;
+constexpr double kMaxNormalDeviationDegrees = 45;
 }  // namespace
 
 Mesh decimateMesh(const Mesh& mesh, int target_faces) {
@@ -29,10 +31,17 @@ Mesh decimateMesh(const Mesh& mesh, int target_faces) {
   for (int f = 0; f < mesh.numFaces(); ++f)
     tm.add_face(vh[mesh.F(f, 0)], vh[mesh.F(f, 1)], vh[mesh.F(f, 2)]);
 
+  tm.request_face_normals();
+  tm.update_face_normals();
   OpenMesh::Decimater::DecimaterT<TriMesh> decimater(tm);
   OpenMesh::Decimater::ModQuadricT<TriMesh>::Handle quadric;
   decimater.add(quadric);
   decimater.module(quadric).unset_max_err();
+  // A collapse that turns any remaining face by more than this is refused: no face flips or
+  // degenerates, however many collapses it goes through.
+  OpenMesh::Decimater::ModNormalFlippingT<TriMesh>::Handle no_flips;
+  decimater.add(no_flips);
+  decimater.module(no_flips).set_max_normal_deviation(kMaxNormalDeviationDegrees);
   if (!decimater.initialize())
     throw Error(ErrorCode::kInternal, "the decimater could not be initialised");
   decimater.decimate_to_faces(0, static_cast<size_t>(target_faces));

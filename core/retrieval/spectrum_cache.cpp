@@ -33,7 +33,9 @@ std::string SpectrumCache::key(const std::string& bytes, const PrepareOptions& p
                                const EigenOptions& e) {
   std::ostringstream opts;
   opts.precision(17);
-  opts << "v1|faces=" << p.target_faces << "|norm=" << p.normalize_area << "|k=" << e.k
+  // v2: decimation that refuses collapses turning a face by more than 45° (v1 spectra of
+  // undecimated meshes are unchanged).
+  opts << (p.target_faces > 0 ? "v2" : "v1") << "|faces=" << p.target_faces << "|norm=" << p.normalize_area << "|k=" << e.k
        << "|mass=" << static_cast<int>(e.mass) << "|shift=" << e.shift
        << "|solver=" << static_cast<int>(e.solver) << "|block=" << e.block_size << "|ncv=" << e.ncv
        << "|tol=" << e.tolerance << "|dense=" << e.dense_below;
