@@ -178,8 +178,7 @@ TEST(MeshPrepare, NormalisesAreaAndCentres) {
 RowMatrixX3d vertexNormals(const Mesh& m) {
   RowMatrixX3d N = RowMatrixX3d::Zero(m.numVertices(), 3);
   for (int f = 0; f < m.numFaces(); ++f) {
-    const Eigen::RowVector3d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)),
-                             c = m.V.row(m.F(f, 2));
+    const Eigen::RowVector3d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
     const Eigen::RowVector3d n = (b - a).cross(c - a);
     for (int k = 0; k < 3; ++k) N.row(m.F(f, k)) += n;
   }
@@ -270,12 +269,11 @@ TEST(MeshDecimate, KeepsTopologyManifoldnessAndOrientation) {
   Mesh small = icosphere(1);
   small.V = (small.V * 0.05).rowwise() + Eigen::RowVector3d(3, 0, 0);
   pair = test::disjointUnion({pair, small});
-  const std::vector<std::pair<std::string, Mesh>> cases = {
-      {"bumpy sphere", bumpy},
-      {"torus", torus(1.0, 0.3, 120, 60)},
-      {"grid", grid(60, 60)},
-      {"two components", pair},
-      {"slivers", slivers}};
+  const std::vector<std::pair<std::string, Mesh>> cases = {{"bumpy sphere", bumpy},
+                                                           {"torus", torus(1.0, 0.3, 120, 60)},
+                                                           {"grid", grid(60, 60)},
+                                                           {"two components", pair},
+                                                           {"slivers", slivers}};
   for (const auto& [what, m] : cases) expectCleanDecimation(m, decimateMesh(m, 2000), 2000, what);
 }
 

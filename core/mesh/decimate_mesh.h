@@ -9,8 +9,9 @@ namespace shape {
 // Collapses edges by quadric error until at most `target_faces` faces remain (or no legal
 // collapse is left). A collapse is legal when it keeps the topology and manifoldness
 // (OpenMesh's link condition) and turns no remaining face by more than 45°, so no face flips
-// or degenerates in a collapse. Vertices stay where they were (halfedge collapses). Returns the mesh unchanged when it already has that few faces.
-// Throws Error(kInvalidArgument) when target_faces < 4.
+// or degenerates in a collapse. Vertices stay where they were (halfedge collapses). Returns the
+// mesh unchanged when it already has that few faces. Throws Error(kInvalidArgument) when
+// target_faces < 4.
 Mesh decimateMesh(const Mesh& mesh, int target_faces);
 
 }  // namespace shape

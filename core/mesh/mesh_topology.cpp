@@ -58,7 +58,8 @@ MeshTopology meshTopology(const Mesh& mesh) {
         if (!fresh) parent[find(parent, static_cast<int>(i))] = find(parent, it->second);
       }
     int fans = 0;
-    for (size_t i = 0; i < around.size(); ++i) fans += find(parent, static_cast<int>(i)) == static_cast<int>(i);
+    for (size_t i = 0; i < around.size(); ++i)
+      fans += find(parent, static_cast<int>(i)) == static_cast<int>(i);
     if (fans > 1) ++t.nonmanifold_vertices;
   }
   return t;

@@ -35,10 +35,11 @@ std::string SpectrumCache::key(const std::string& bytes, const PrepareOptions& p
   opts.precision(17);
   // v2: decimation that refuses collapses turning a face by more than 45° (v1 spectra of
   // undecimated meshes are unchanged).
-  opts << (p.target_faces > 0 ? "v2" : "v1") << "|faces=" << p.target_faces << "|norm=" << p.normalize_area << "|k=" << e.k
-       << "|mass=" << static_cast<int>(e.mass) << "|shift=" << e.shift
-       << "|solver=" << static_cast<int>(e.solver) << "|block=" << e.block_size << "|ncv=" << e.ncv
-       << "|tol=" << e.tolerance << "|dense=" << e.dense_below;
+  opts << (p.target_faces > 0 ? "v2" : "v1") << "|faces=" << p.target_faces
+       << "|norm=" << p.normalize_area << "|k=" << e.k << "|mass=" << static_cast<int>(e.mass)
+       << "|shift=" << e.shift << "|solver=" << static_cast<int>(e.solver)
+       << "|block=" << e.block_size << "|ncv=" << e.ncv << "|tol=" << e.tolerance
+       << "|dense=" << e.dense_below;
   char buf[64];
   std::snprintf(buf, sizeof buf, "%016llx%016llx%08zx",
                 static_cast<unsigned long long>(fnv1a64(bytes)),
