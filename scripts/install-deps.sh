@@ -15,4 +15,5 @@ apt-get install -y --no-install-recommends \
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler \
   libsqlite3-dev sqlite3 libflann-dev \
   libgtest-dev libgmock-dev libbenchmark-dev \
-  libsuitesparse-dev libcli11-dev nlohmann-json3-dev
+  libsuitesparse-dev libcli11-dev nlohmann-json3-dev \
+  python3-grpcio python3-protobuf python3-numpy python3-pytest
