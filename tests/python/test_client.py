@@ -3,7 +3,11 @@ files, the error codes of the contract, and that a stored shape finds itself fir
 
 from __future__ import annotations
 
+import shutil
+import subprocess
 import sys
+import threading
+import time
 import types
 from pathlib import Path
 from typing import Any, List
@@ -341,6 +345,55 @@ def test_unavailable_and_deadline(tmp_path: Path) -> None:
         with pytest.raises(ShapeRetrievalError) as e:
             client.stats()
         assert e.value.code in (grpc.StatusCode.UNAVAILABLE, grpc.StatusCode.DEADLINE_EXCEEDED)
+
+
+def test_busy_server_is_retried(server_factory: Any) -> None:
+    server = server_factory(extra=["--heavy-calls", "1", "--heavy-queue", "0"])
+    release = threading.Event()
+    with Client(server.address) as client:
+        pb = client._pb
+
+        def held() -> Any:  # a batch that holds the only heavy slot until released
+            yield pb.IngestChunk(header=pb.ShapeHeader(name="held.off"),
+                                 data=meshgen.off_bytes(meshgen.torus(1, 0.3, 15, 8)))
+            release.wait(30)
+
+        replies = client._stub.IngestBatch(held(), timeout=60)
+        deadline = time.monotonic() + 10
+        while client.stats().heavy_running < 1 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        outcome: List[Any] = []
+        worker = threading.Thread(
+            target=lambda: outcome.append(client.ingest(meshgen.ellipsoid(1, 0.5, 0.45))))
+        worker.start()
+        while client.stats().heavy_refused < 1 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert client.stats().heavy_refused >= 1  # refused as busy at least once
+        release.set()
+        assert [r.code for r in replies] == [0]
+        worker.join(30)
+        [[r]] = outcome
+        assert r.ok and client.get(r.id).vertices == 162
+
+
+def test_tls(server_factory: Any, tmp_path: Path) -> None:
+    if shutil.which("openssl") is None:
+        pytest.skip("openssl is not installed (scripts/install-deps.sh installs it)")
+    cert, key = tmp_path / "cert.pem", tmp_path / "key.pem"
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1",
+                    "-subj", "/CN=localhost", "-addext",
+                    "subjectAltName=IP:127.0.0.1,DNS:localhost", "-keyout", str(key),
+                    "-out", str(cert)], check=True, capture_output=True)
+    server = server_factory(token=TOKEN, extra=["--tls-cert", str(cert), "--tls-key", str(key)])
+    with Client(server.address, token=TOKEN, tls_ca=cert) as client:
+        [r] = client.ingest(meshgen.torus(1, 0.3, 16, 8))
+        assert client.get(r.id).vertices == 128
+    with Client(server.address, token=TOKEN, tls_ca=cert.read_bytes(), timeout=5) as client:
+        assert client.stats().shapes == 1
+    with Client(server.address, token=TOKEN, timeout=5) as plain:  # no TLS: no connection
+        with pytest.raises(ShapeRetrievalError) as e:
+            plain.stats()
+        assert e.value.code == grpc.StatusCode.UNAVAILABLE
 
 
 # -- SHREC'11 (when the shared data is there) ---------------------------------------------
