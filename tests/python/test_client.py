@@ -300,9 +300,21 @@ def test_unauthenticated_without_the_token(collection: Collection) -> None:
                 client.train()
             with pytest.raises(UnauthenticatedError):
                 client.query(collection.folder / "torus0.off")
+            with pytest.raises(UnauthenticatedError):
+                client.delete(collection.ids["torus0.off"])
             # --auth writes (the default): the cheap calls need no token.
             assert client.stats().shapes >= len(meshgen.COLLECTION)
             assert len(client.query(collection.ids["torus0.off"], k=2)) == 2
+
+
+def test_auth_all_guards_every_call(server_factory: Any) -> None:
+    server = server_factory(token=TOKEN, extra=["--auth", "all"])
+    with Client(server.address) as client:
+        for call in (client.stats, lambda: client.get(1), lambda: next(client.list())):
+            with pytest.raises(UnauthenticatedError):
+                call()
+    with Client(server.address, token=TOKEN) as client:
+        assert client.stats().shapes == 0 and list(client.shapes()) == []
 
 
 def test_invalid_argument_for_a_broken_mesh(client: Client) -> None:
