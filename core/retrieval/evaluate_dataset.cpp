@@ -24,9 +24,12 @@ EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions&
   res.shapes = N;
   Stopwatch watch;
 
-  std::vector<Eigenbasis> bases(N);
+  // Each shape's spectrum, then at once its features: the eigenvectors of one shape at a
+  // time per thread are alive, not those of the whole set.
+  std::vector<ShapeFeatures> features(N);
   std::vector<std::string> errors(N), hashes(N);
   std::vector<ErrorCode> codes(N, ErrorCode::kInvalidMesh);
+  std::vector<double> spectrum_seconds(N, 0), descriptor_seconds(N, 0);
   std::atomic<int> done{0}, hits{0};
   std::mutex progress_mutex;
   // A shape's own failure is kept to be reported in order below; a cancellation, an
@@ -36,12 +39,23 @@ EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions&
   for (int i = 0; i < N; ++i) {
     stop.run([&] {
       cancel.check("the evaluation");
+      Stopwatch shape_watch;
       try {
         const std::string bytes = readFileBytes(dataset.items[i].path, "mesh file");
         bool hit = false;
         hashes[i] = contentHash(bytes);
-        bases[i] = cachedShapeSpectrum(bytes, dataset.items[i].path, options, cache, &hit, cancel);
+        const Eigenbasis basis =
+            cachedShapeSpectrum(bytes, dataset.items[i].path, options, cache, &hit, cancel);
         if (hit) ++hits;
+        spectrum_seconds[i] = shape_watch.lap();
+        cancel.check("the evaluation");
+        try {
+          features[i] = computeShapeFeatures(basis, options, false, cancel);
+        } catch (const Error& e) {
+          if (e.code() == ErrorCode::kCancelled) throw;
+          throw Error(e.code(), dataset.items[i].path + ": " + e.what());
+        }
+        descriptor_seconds[i] = shape_watch.lap();
       } catch (const Error& e) {
         if (e.code() == ErrorCode::kCancelled) throw;
         errors[i] = e.what();
@@ -62,20 +76,16 @@ EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions&
   for (int i = 0; i < N; ++i)
     if (!errors[i].empty()) throw Error(codes[i], errors[i]);
   res.cache_hits = hits;
-  res.seconds["spectra"] = watch.lap();
-
-  // Features from each basis; the eigenvectors are let go as soon as they are used.
-  std::vector<ShapeFeatures> features(N);
-#pragma omp parallel for schedule(dynamic, 4)
+  // The loop's wall time, split between the two stages in proportion to their summed times.
+  const double wall = watch.lap();
+  double spectra = 0, descriptors = 0;
   for (int i = 0; i < N; ++i) {
-    stop.run([&] {
-      cancel.check("the evaluation");
-      features[i] = computeShapeFeatures(bases[i], options, false, cancel);
-      bases[i] = Eigenbasis();
-    });
+    spectra += spectrum_seconds[i];
+    descriptors += descriptor_seconds[i];
   }
-  stop.rethrow();
-  res.seconds["descriptors"] = watch.lap();
+  const double share = spectra + descriptors > 0 ? spectra / (spectra + descriptors) : 1;
+  res.seconds["spectra"] = wall * share;
+  res.seconds["descriptors"] = wall * (1 - share);
   if (progress) progress("descriptors", N, N);
 
   std::vector<TrainingShape> training(N);

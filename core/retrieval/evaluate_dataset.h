@@ -18,8 +18,11 @@ namespace shape {
 
 struct EvaluationResult {
   RetrievalReport report;
-  std::map<std::string, double> seconds;  // per stage: spectra, descriptors, vocabulary,
-                                          // histograms, distances, measures
+  // Per stage: spectra, descriptors, vocabulary, histograms, distances, measures. Spectra and
+  // descriptors run in one loop (a shape's features are made as soon as its spectrum is, so
+  // one eigenbasis per thread is in memory): the loop's wall time is split between them in
+  // proportion to their summed per-shape times.
+  std::map<std::string, double> seconds;
   int shapes = 0;
   int cache_hits = 0;
   Vocabulary vocabulary;
