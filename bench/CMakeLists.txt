@@ -9,3 +9,7 @@ shape_warnings(shape-bench-service)
 add_executable(shape-bench-fsg fsg_bench.cpp)
 target_link_libraries(shape-bench-fsg PRIVATE shape_fsg OpenMP::OpenMP_CXX)
 shape_warnings(shape-bench-fsg)
+
+add_executable(shape-bench-corr corr_bench.cpp)
+target_link_libraries(shape-bench-corr PRIVATE shape_correspondence OpenMP::OpenMP_CXX)
+shape_warnings(shape-bench-corr)

@@ -1,5 +1,6 @@
 # One library per layer; each depends only on the layers below it:
-# util -> mesh -> spectral -> descriptors -> bof -> fsg -> retrieval -> store, index -> collection.
+# util -> mesh -> spectral -> descriptors -> bof -> fsg -> retrieval -> store, index -> collection;
+# correspondence (dense maps) sits on fsg and retrieval's data sets, beside store and index.
 
 add_library(shape_util util/error.cpp util/file.cpp util/cancel.cpp)
 target_include_directories(shape_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -12,8 +13,10 @@ add_library(shape_mesh
   mesh/decimate_mesh.cpp
   mesh/prepare_mesh.cpp
   mesh/primitives.cpp
-  mesh/write_mesh.cpp)
-target_link_libraries(shape_mesh PUBLIC shape_util Eigen3::Eigen PRIVATE OpenMeshCore OpenMeshTools)
+  mesh/write_mesh.cpp
+  mesh/geodesic_distance.cpp)
+target_link_libraries(shape_mesh PUBLIC shape_util Eigen3::Eigen
+                      PRIVATE OpenMeshCore OpenMeshTools OpenMP::OpenMP_CXX)
 shape_warnings(shape_mesh)
 # OpenMesh (decimation only: the reader is the project's own) warns under -Wall with g++ 12;
 # its headers are private to one file here.
@@ -61,6 +64,22 @@ add_library(shape_retrieval
   retrieval/evaluate_dataset.cpp)
 target_link_libraries(shape_retrieval PUBLIC shape_descriptors shape_bof shape_fsg PRIVATE OpenMP::OpenMP_CXX)
 shape_warnings(shape_retrieval)
+
+# Dense correspondence: functional maps with the orientation term, ZoomOut, point maps, and
+# their evaluation against ground truth.
+add_library(shape_correspondence
+  correspondence/nearest_rows.cpp
+  correspondence/orientation_operator.cpp
+  correspondence/functional_map.cpp
+  correspondence/point_map.cpp
+  correspondence/zoomout.cpp
+  correspondence/dense_map.cpp
+  correspondence/shape_map.cpp
+  correspondence/map_evaluation.cpp
+  correspondence/evaluate_correspondence.cpp)
+target_link_libraries(shape_correspondence PUBLIC shape_fsg shape_retrieval
+                      PRIVATE OpenMP::OpenMP_CXX)
+shape_warnings(shape_correspondence)
 
 # Store and index: SQLite and FLANN each behind one header, in one .cpp.
 

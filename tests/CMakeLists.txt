@@ -58,3 +58,5 @@ target_link_libraries(fsg_test PRIVATE shape_fsg)
 # runs it under ThreadSanitizer).
 shape_test(concurrency_test concurrency_test.cpp)
 target_link_libraries(concurrency_test PRIVATE shape_collection)
+shape_test(correspondence_test correspondence_test.cpp)
+target_link_libraries(correspondence_test PRIVATE shape_correspondence)

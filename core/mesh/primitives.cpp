@@ -1,5 +1,6 @@
 #include "mesh/primitives.h"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <utility>
@@ -157,6 +158,29 @@ Mesh bendMesh(const Mesh& mesh, double joint_z, double angle, double width) {
     out.V(v, 2) = joint_z + std::sin(a) * y + std::cos(a) * dz;
   }
   return out;
+}
+
+Mesh lumpyCapsule(int nu, int nv) {
+  const double radius = 0.2, length = 2.0;
+  Mesh m = capsule(radius, length, nu, nv);
+  struct Bump {
+    double angle, z, height, width;
+  };
+  const Bump bumps[] = {{0.0, 0.35, 0.10, 0.10}, {3.5, 1.55, 0.07, 0.07}, {1.75, 1.9, 0.14, 0.12}};
+  const RowMatrixX3d V = m.V;
+  for (int v = 0; v < m.numVertices(); ++v) {
+    const Eigen::RowVector3d p = V.row(v);
+    // Outward direction: away from the nearest point of the axis segment.
+    const Eigen::RowVector3d axis(0, 0, std::clamp(p[2], 0.0, length));
+    const Eigen::RowVector3d out = (p - axis).normalized();
+    double d = 0;
+    for (const Bump& b : bumps) {
+      const Eigen::RowVector3d c(radius * std::cos(b.angle), radius * std::sin(b.angle), b.z);
+      d += b.height * std::exp(-(p - c).squaredNorm() / (2 * b.width * b.width));
+    }
+    m.V.row(v) = p + d * out;
+  }
+  return m;
 }
 
 }  // namespace shape

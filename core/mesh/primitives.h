@@ -30,3 +30,13 @@ Mesh capsule(double radius, double length, int nu, int nv);
 Mesh bendMesh(const Mesh& mesh, double joint_z, double angle, double width);
 
 }  // namespace shape
+
+namespace shape {
+
+// A capsule (radius 0.2, straight part 2 long, along +z from z = 0) with three bumps of
+// different sizes at places that no rotation or reflection relates, so the shape has no
+// symmetry, intrinsic or extrinsic: for correspondence tests and benchmarks. nu by nv as in
+// capsule() (nu = 100, nv = 251 gives 25,002 vertices).
+Mesh lumpyCapsule(int nu, int nv);
+
+}  // namespace shape

@@ -1,0 +1,80 @@
+#include "correspondence/dense_map.h"
+
+#include <algorithm>
+#include <limits>
+
+#include "correspondence/point_map.h"
+#include "util/error.h"
+#include "util/timer.h"
+
+namespace shape {
+namespace {
+
+// Farthest-point samples of the vertex positions, from the vertex farthest from the centroid.
+std::vector<int> spreadSamples(const Mesh& m, int count) {
+  const Eigen::Index n = m.V.rows();
+  count = static_cast<int>(std::min<Eigen::Index>(count, n));
+  Eigen::Index first = 0;
+  (m.V.rowwise() - m.V.colwise().mean()).rowwise().squaredNorm().maxCoeff(&first);
+  std::vector<int> out = {static_cast<int>(first)};
+  Eigen::VectorXd d = Eigen::VectorXd::Constant(n, std::numeric_limits<double>::infinity());
+  while (static_cast<int>(out.size()) < count) {
+    d = d.cwiseMin((m.V.rowwise() - m.V.row(out.back())).rowwise().squaredNorm());
+    Eigen::Index next = 0;
+    d.maxCoeff(&next);
+    out.push_back(static_cast<int>(next));
+  }
+  return out;
+}
+
+Eigen::MatrixXd rowsOf(const Eigen::MatrixXd& X, const std::vector<int>& rows, int cols) {
+  Eigen::MatrixXd out(static_cast<Eigen::Index>(rows.size()), cols);
+  for (size_t r = 0; r < rows.size(); ++r)
+    out.row(static_cast<Eigen::Index>(r)) = X.row(rows[r]).head(cols);
+  return out;
+}
+
+}  // namespace
+
+DenseMap denseMap(const Mesh& mesh_a, const Eigenbasis& basis_a, const Mesh& mesh_b,
+                  const Eigenbasis& basis_b, const DenseMapOptions& o, const Cancellation& cancel,
+                  const std::vector<int>& rows) {
+  if (mesh_a.numVertices() != basis_a.vectors.rows() ||
+      mesh_b.numVertices() != basis_b.vectors.rows())
+    throw Error(ErrorCode::kInvalidArgument, "dense map: a basis does not belong to its mesh");
+  if (o.samples < 10) throw Error(ErrorCode::kInvalidArgument, "dense map: samples must be >= 10");
+  DenseMap r;
+  Stopwatch w;
+  const Eigen::MatrixXd Fa = wks(basis_a, o.wks), Fb = wks(basis_b, o.wks);
+  r.seconds["descriptors"] = w.lap();
+  cancel.check("the dense map");
+  const ReducedDescriptors ra = reduceDescriptors(mesh_a, basis_a, Fa, o.fmap),
+                           rb = reduceDescriptors(mesh_b, basis_b, Fb, o.fmap);
+  r.seconds["operators"] = w.lap();
+  r.initial = solveFunctionalMap(ra, rb, o.fmap, cancel);
+  if (!ra.orientation.empty())
+    r.orientation_agreement = orientationAgreement(r.initial, ra.orientation, rb.orientation);
+  r.seconds["solve"] = w.lap();
+  const int k0 = static_cast<int>(r.initial.rows());
+  if (r.initial.cols() != k0)
+    throw Error(ErrorCode::kInvalidArgument, "dense map: the two bases have different sizes");
+  const int k_end = o.zoomout.enabled
+                        ? std::max(k0, std::min({o.zoomout.k_end, basis_a.size(), basis_b.size()}))
+                        : k0;
+  r.refined = r.initial;
+  if (k_end > k0) {
+    const std::vector<int> sa = spreadSamples(mesh_a, o.samples),
+                           sb = spreadSamples(mesh_b, o.samples);
+    r.refined = zoomOut(r.initial, rowsOf(basis_a.vectors, sa, k_end),
+                        rowsOf(basis_b.vectors, sb, k_end), o.zoomout, cancel);
+  }
+  r.seconds["zoomout"] = w.lap();
+  const int k = static_cast<int>(r.refined.rows());
+  const Eigen::MatrixXd phi_a = rows.empty() ? Eigen::MatrixXd(basis_a.vectors.leftCols(k))
+                                             : rowsOf(basis_a.vectors, rows, k);
+  r.map = pointMapOf(r.refined, phi_a, basis_b.vectors.leftCols(k), cancel);
+  r.seconds["point_map"] = w.lap();
+  return r;
+}
+
+}  // namespace shape
