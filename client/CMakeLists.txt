@@ -9,10 +9,11 @@ add_library(shape_client_commands
   ingest_command.cpp
   records_commands.cpp
   train_commands.cpp
-  fsg_commands.cpp)
+  fsg_commands.cpp
+  correspondence_commands.cpp)
 target_include_directories(shape_client_commands PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(shape_client_commands
-  PUBLIC shape_retrieval shape_fsg shape_proto nlohmann_json::nlohmann_json
+  PUBLIC shape_retrieval shape_fsg shape_correspondence shape_proto nlohmann_json::nlohmann_json
   PRIVATE CLI11::CLI11)
 shape_warnings(shape_client_commands)
 

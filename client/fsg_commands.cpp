@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <filesystem>
+#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -12,6 +13,8 @@
 
 #include "command_util.h"
 #include "connection.h"
+#include "correspondence/shape_map.h"
+#include "correspondence_commands.h"
 #include "mesh/prepare_mesh.h"
 #include "mesh/write_mesh.h"
 #include "spectral/eigenbasis.h"
@@ -123,17 +126,72 @@ int runRegister(const std::string& mesh, int vertex, int top, const FsgArgs& arg
   });
 }
 
-int runCorrespond(const std::string& mesh_a, const std::string& mesh_b, int points,
+namespace {
+
+// The dense map's flags reach the server only as its defaults (the proto carries `dense` and
+// `by_descriptor`), so the JSON both print is built here from either source.
+nlohmann::json denseJson(const std::vector<int>& map, double orientation_agreement) {
+  return {{"map", map},
+          {"vertices_a", map.size()},
+          {"unmapped", std::count(map.begin(), map.end(), -1)},
+          {"orientation_agreement", orientation_agreement}};
+}
+
+void writeMapText(const std::string& path, const std::vector<int>& map) {
+  std::ofstream f(path);
+  for (int j : map) f << j << "\n";
+  if (!f) throw Error(ErrorCode::kIo, "cannot write '" + path + "'");
+}
+
+}  // namespace
+
+int runCorrespond(const std::string& mesh_a, const std::string& mesh_b, const CorrespondArgs& c,
                   const FsgArgs& args, std::ostream& out, std::ostream& err) {
   return guardCommand(err, [&]() -> int {
+    Stopwatch total;
+    if (c.dense) {
+      Stopwatch w;
+      PreparedMesh pa = loadMesh(mesh_a), pb = loadMesh(mesh_b);
+      const double read = w.lap();
+      const FsgShape a = shapeWithBasis(std::move(pa), args.eigenpairs),
+                     b = shapeWithBasis(std::move(pb), args.eigenpairs);
+      const double spectra = w.lap();
+      const ShapeDenseMap m = shapeDenseMap(a, b, c.map);
+      nlohmann::json j = denseJson(m.map, m.prepared.orientation_agreement);
+      j["a"] = mesh_a;
+      j["b"] = mesh_b;
+      j["vertices_b"] = b.mesh.vertex_map.size();
+      j["seconds"] = m.prepared.seconds;
+      j["seconds"]["read"] = read;
+      j["seconds"]["spectra"] = spectra;
+      j["seconds"]["total"] = total.seconds();
+      if (!args.out.empty()) {
+        writeMapText(args.out, m.map);
+        j["written"] = {args.out};
+      }
+      if (args.json) {
+        out << j.dump() << "\n";
+        return 0;
+      }
+      out << "dense map of " << m.map.size() << " vertices of " << mesh_a << " onto " << mesh_b
+          << " (orientation agreement " << std::setprecision(3) << m.prepared.orientation_agreement
+          << ") in " << std::setprecision(3) << total.seconds() << " s\n";
+      if (args.out.empty())
+        for (size_t i = 0; i < m.map.size(); ++i) out << i << " " << m.map[i] << "\n";
+      else
+        out << "wrote " << args.out << "\n";
+      return 0;
+    }
     const Loaded a = load(mesh_a, args), b = load(mesh_b, args);
-    const ShapeCorrespondence r = shapeCorrespondence(a, b, points);
+    const ShapeCorrespondence r =
+        c.by_descriptor ? shapeCorrespondence(a, b, c.points)
+                        : sparseFromDense(a, b, shapeDenseMap(a, b, c.map).prepared, c.points);
     std::vector<std::string> written;
     if (!args.out.empty()) {
       // A: each vertex takes the colour of its nearest chosen point; B: of the nearest
       // vertex that a chosen point was matched to, so matching regions share a colour.
       auto colour = [&](const Mesh& m, const std::vector<int>& centres) {
-        Colors c(m.numVertices(), 3);
+        Colors col(m.numVertices(), 3);
         for (int v = 0; v < m.numVertices(); ++v) {
           int best = 0;
           double bd = 1e300;
@@ -141,9 +199,9 @@ int runCorrespond(const std::string& mesh_a, const std::string& mesh_b, int poin
             const double d = (m.V.row(v) - m.V.row(centres[k])).squaredNorm();
             if (d < bd) bd = d, best = static_cast<int>(k);
           }
-          c.row(v) = paletteColor(best);
+          col.row(v) = paletteColor(best);
         }
-        return c;
+        return col;
       };
       std::vector<int> bs;
       for (const auto& m : r.prepared) bs.push_back(m.b);
@@ -152,7 +210,10 @@ int runCorrespond(const std::string& mesh_a, const std::string& mesh_b, int poin
       writeMesh(written[0], a.mesh.mesh, &ca);
       writeMesh(written[1], b.mesh.mesh, &cb);
     }
-    nlohmann::json j = {{"a", mesh_a}, {"b", mesh_b}, {"matches", nlohmann::json::array()}};
+    nlohmann::json j = {{"a", mesh_a},
+                        {"b", mesh_b},
+                        {"method", c.by_descriptor ? "descriptor" : "map"},
+                        {"matches", nlohmann::json::array()}};
     for (const auto& m : r.matches)
       j["matches"].push_back({{"a", m.a}, {"b", m.b}, {"distance", m.distance}});
     j["written"] = written;
@@ -240,20 +301,44 @@ int runRegisterRemote(Connection& server, int64_t id, int vertex, int top, const
   });
 }
 
-int runCorrespondRemote(Connection& server, int64_t id_a, int64_t id_b, int points,
+int runCorrespondRemote(Connection& server, int64_t id_a, int64_t id_b, const CorrespondArgs& c,
                         const FsgArgs& args, std::ostream& out, std::ostream& err) {
   return guardCommand(err, [&]() -> int {
     Connection::Stub& stub = server.stub();
     v1::CorrespondRequest req;
     req.set_id_a(id_a);
     req.set_id_b(id_b);
-    req.set_points(points);
+    req.set_points(c.points);
+    req.set_dense(c.dense);
+    req.set_by_descriptor(c.by_descriptor);
     *req.mutable_fsg() = fsgParams(args);
     v1::CorrespondReply reply;
     auto ctx = server.context(5);
     if (grpc::Status s = stub.Correspond(ctx.get(), req, &reply); !s.ok())
       return fail(err, s, "correspond");
-    nlohmann::json j = {{"a", id_a}, {"b", id_b}, {"matches", nlohmann::json::array()}};
+    if (c.dense) {
+      const std::vector<int> map(reply.map().begin(), reply.map().end());
+      nlohmann::json j = denseJson(map, reply.orientation_agreement());
+      j["a"] = id_a;
+      j["b"] = id_b;
+      j["seconds"] = reply.seconds();
+      if (!args.out.empty()) writeMapText(args.out, map);
+      if (args.json) {
+        out << j.dump() << "\n";
+      } else {
+        out << "dense map of " << map.size() << " vertices of shape " << id_a << " onto shape "
+            << id_b << "\n";
+        if (args.out.empty())
+          for (size_t i = 0; i < map.size(); ++i) out << i << " " << map[i] << "\n";
+        else
+          out << "wrote " << args.out << "\n";
+      }
+      return 0;
+    }
+    nlohmann::json j = {{"a", id_a},
+                        {"b", id_b},
+                        {"method", c.by_descriptor ? "descriptor" : "map"},
+                        {"matches", nlohmann::json::array()}};
     for (const auto& m : reply.matches())
       j["matches"].push_back({{"a", m.a()}, {"b", m.b()}, {"distance", m.distance()}});
     if (args.json) {
@@ -354,26 +439,39 @@ ClientCommand addCorrespondCommand(CLI::App& app) {
     FsgArgs fsg;
     std::string a, b;
     std::vector<int64_t> ids;
-    int points = 50;
+    CorrespondArgs correspond;
   };
   auto a = std::make_shared<Args>();
-  CLI::App* c = app.add_subcommand("correspond", "Sparse correspondence from A to B (FSG)");
+  CorrespondArgs& co = a->correspond;
+  CLI::App* c = app.add_subcommand(
+      "correspond", "Correspondence from A to B: sparse points or (--dense) every vertex");
   c->add_option("A", a->a, "First mesh");
   c->add_option("B", a->b, "Second mesh");
   c->add_option("--ids", a->ids, "Two shapes stored in the server instead of files")->expected(2);
-  c->add_option("--points", a->points, "Farthest-point samples of A to match")
-      ->default_val(a->points)
+  c->add_flag("--dense", co.dense, "Map every vertex of A (functional map, ZoomOut)");
+  c->add_option("--points", co.points, "Sparse: farthest-point samples of A to match")
+      ->default_val(co.points)
       ->check(CLI::Range(1, 100000));
-  c->add_option("--out", a->fsg.out, "Write PREFIX.a.ply and PREFIX.b.ply with matching colours");
+  c->add_flag("--by-descriptor", co.by_descriptor,
+              "Sparse: nearest FSG descriptor on B (the paper's matching) instead of the dense "
+              "map");
+  c->add_option("--out", a->fsg.out,
+                "Sparse: write PREFIX.a.ply and PREFIX.b.ply with matching colours; dense: "
+                "write the map, one line per vertex of A");
   addFsgFlags(c, a->fsg);
+  addDenseMapFlags(c, co.map);
   return {
       c, [a](Connection& server) {
         if (!oneOf(!a->a.empty() && !a->b.empty(), !a->ids.empty(), "correspond (A B or --ids)"))
           return 2;
+        if (a->correspond.dense && a->correspond.by_descriptor) {
+          std::cerr << "error: --by-descriptor is for sparse matches, not --dense\n";
+          return 2;
+        }
         if (!a->ids.empty())
-          return runCorrespondRemote(server, a->ids[0], a->ids[1], a->points, a->fsg, std::cout,
+          return runCorrespondRemote(server, a->ids[0], a->ids[1], a->correspond, a->fsg, std::cout,
                                      std::cerr);
-        return runCorrespond(a->a, a->b, a->points, a->fsg, std::cout, std::cerr);
+        return runCorrespond(a->a, a->b, a->correspond, a->fsg, std::cout, std::cerr);
       }};
 }
 

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "command_util.h"
+#include "correspondence/dense_map.h"
 #include "fsg/fsg_apps.h"
 
 namespace shape {
@@ -26,10 +27,21 @@ struct FsgArgs {
 int runRegister(const std::string& mesh, int vertex, int top, const FsgArgs& args,
                 std::ostream& out, std::ostream& err);
 
-// `points` farthest-point samples of A, each matched to the vertex of B with the nearest
-// descriptor; --out PREFIX writes PREFIX.a.ply and PREFIX.b.ply with matching colours.
-int runCorrespond(const std::string& mesh_a, const std::string& mesh_b, int points,
-                  const FsgArgs& args, std::ostream& out, std::ostream& err);
+struct CorrespondArgs {
+  int points = 50;             // sparse: farthest-point samples of A
+  bool dense = false;          // print the whole vertex map instead
+  bool by_descriptor = false;  // sparse: the FSG paper's nearest descriptor, not the dense map
+  DenseMapOptions map;
+};
+
+// Sparse (the default): `points` farthest-point samples of A with their images under the
+// dense map (correspondence/shape_map.h), or with --by-descriptor their nearest FSG
+// descriptor on B; --out PREFIX writes PREFIX.a.ply and PREFIX.b.ply with matching colours.
+// Dense: the image of every vertex of A; --json prints {"map": [j_0, j_1, ...], ...}, --out
+// writes one line per vertex of A (its image, -1 for a vertex removed by repair).
+int runCorrespond(const std::string& mesh_a, const std::string& mesh_b,
+                  const CorrespondArgs& correspond, const FsgArgs& args, std::ostream& out,
+                  std::ostream& err);
 
 // k-means segments of [descriptor | coordinates]; --out writes a coloured PLY.
 int runSegment(const std::string& mesh, const SegmentOptions& segment, const FsgArgs& args,
@@ -39,8 +51,9 @@ int runSegment(const std::string& mesh, const SegmentOptions& segment, const Fsg
 // text as the local commands print them (args.out is not used).
 int runRegisterRemote(Connection& server, int64_t id, int vertex, int top, const FsgArgs& args,
                       std::ostream& out, std::ostream& err);
-int runCorrespondRemote(Connection& server, int64_t id_a, int64_t id_b, int points,
-                        const FsgArgs& args, std::ostream& out, std::ostream& err);
+int runCorrespondRemote(Connection& server, int64_t id_a, int64_t id_b,
+                        const CorrespondArgs& correspond, const FsgArgs& args, std::ostream& out,
+                        std::ostream& err);
 int runSegmentRemote(Connection& server, int64_t id, const SegmentOptions& segment,
                      const FsgArgs& args, std::ostream& out, std::ostream& err);
 

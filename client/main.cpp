@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "connection.h"
+#include "correspondence_commands.h"
 #include "describe_command.h"
 #include "evaluate_command.h"
 #include "fsg_commands.h"
@@ -57,12 +58,13 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.001, 86400.0));
 
   const std::vector<shape::ClientCommand> commands = {
-      shape::addDescribeCommand(app),   shape::addEvaluateCommand(app),
-      shape::addIngestCommand(app),     shape::addQueryCommand(app),
-      shape::addGetCommand(app),        shape::addListCommand(app),
-      shape::addDeleteCommand(app),     shape::addTrainCommand(app),
-      shape::addStatsCommand(app),      shape::addRegisterCommand(app),
-      shape::addCorrespondCommand(app), shape::addSegmentCommand(app)};
+      shape::addDescribeCommand(app),      shape::addEvaluateCommand(app),
+      shape::addIngestCommand(app),        shape::addQueryCommand(app),
+      shape::addGetCommand(app),           shape::addListCommand(app),
+      shape::addDeleteCommand(app),        shape::addTrainCommand(app),
+      shape::addStatsCommand(app),         shape::addRegisterCommand(app),
+      shape::addCorrespondCommand(app),    shape::addSegmentCommand(app),
+      shape::addCorrespondEvalCommand(app)};
 
   try {
     app.parse(argc, argv);

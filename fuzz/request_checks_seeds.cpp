@@ -66,6 +66,10 @@ int main(int argc, char** argv) {
   cor.set_id_b(2);
   cor.set_points(20);
   seed(dir, "correspond", 4, cor);
+  cor.set_dense(true);
+  seed(dir, "correspond-dense", 4, cor);
+  cor.set_by_descriptor(true);  // refused: by_descriptor is for sparse matches
+  seed(dir, "correspond-dense-by-descriptor", 4, cor);
   SegmentRequest seg;
   seg.set_id(1);
   seg.set_k(5);

@@ -1,7 +1,7 @@
 # The gRPC service as a library (tests may link it) and a thin main.
 add_library(shape_service service.cpp admission.cpp request_checks.cpp)
 target_include_directories(shape_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(shape_service PUBLIC shape_collection shape_proto)
+target_link_libraries(shape_service PUBLIC shape_collection shape_correspondence shape_proto)
 target_compile_definitions(shape_service PRIVATE SHAPE_VERSION="${PROJECT_VERSION}")
 shape_warnings(shape_service)
 

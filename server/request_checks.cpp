@@ -145,6 +145,8 @@ int checkCorrespond(const v1::CorrespondRequest& r) {
   checkId(r.id_a(), "id_a");
   checkId(r.id_b(), "id_b");
   checkRange("points", r.points(), 1, kMaxCorrespondPoints, true);
+  if (r.dense() && r.by_descriptor())
+    invalid("by_descriptor chooses how sparse points are matched; it cannot go with dense");
   return r.points() == 0 ? 50 : r.points();
 }
 

@@ -60,7 +60,7 @@ TrainParams trainParamsOf(const v1::TrainRequest& request);
 FsgOptions fsgOptionsOf(const v1::FsgParams& params, int* eigenpairs);
 // The number of vertices listed per scale (0 = 10).
 int checkRegister(const v1::RegisterRequest& request);
-// The number of sample points (0 = 50).
+// The number of sample points (0 = 50); dense with by_descriptor is refused.
 int checkCorrespond(const v1::CorrespondRequest& request);
 SegmentOptions segmentOptionsOf(const v1::SegmentRequest& request);
 

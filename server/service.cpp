@@ -6,6 +6,8 @@
 #include <new>
 #include <optional>
 
+#include "correspondence/shape_map.h"
+#include "mesh/prepare_mesh.h"
 #include "util/timer.h"
 
 namespace shape {
@@ -559,9 +561,25 @@ Status ShapeService::Correspond(grpc::ServerContext* context, const v1::Correspo
   };
   return heavy(context, validate, [&](const HeavyCall& call) -> Status {
     Stopwatch w;
+    if (request->dense()) {  // the basis alone: no FSG descriptor
+      auto basisOf = [&](int64_t id) {
+        const ShapeRecord r = collection_.get(id, true);
+        return shapeWithBasis(loadMeshFromBytes(r.mesh, r.format), k, call.cancel());
+      };
+      const FsgShape a = basisOf(request->id_a()), b = basisOf(request->id_b());
+      const ShapeDenseMap m = shapeDenseMap(a, b, {}, call.cancel());
+      for (int j : m.map) reply->add_map(j);
+      reply->set_orientation_agreement(m.prepared.orientation_agreement);
+      reply->set_seconds(w.lap());
+      return Status::OK;
+    }
     const FsgShape a = collection_.fsgOf(request->id_a(), o, k, call.cancel());
     const FsgShape b = collection_.fsgOf(request->id_b(), o, k, call.cancel());
-    for (const PointMatch& m : shapeCorrespondence(a, b, points, call.cancel()).matches) {
+    const ShapeCorrespondence c =
+        request->by_descriptor()
+            ? shapeCorrespondence(a, b, points, call.cancel())
+            : sparseFromDense(a, b, shapeDenseMap(a, b, {}, call.cancel()).prepared, points);
+    for (const PointMatch& m : c.matches) {
       v1::PointMatch* out = reply->add_matches();
       out->set_a(m.a);
       out->set_b(m.b);

@@ -376,6 +376,10 @@ TEST_F(Hostile, RequestFieldsAreBounded) {
   expectCode("correspond points 1e6", INVALID, cor([](auto* r) { r->set_points(1000000); }));
   expectCode("correspond points -3", INVALID, cor([](auto* r) { r->set_points(-3); }));
   expectCode("correspond id 0", INVALID, cor([](auto* r) { r->set_id_b(0); }));
+  expectCode("correspond dense by descriptor", INVALID, cor([](auto* r) {
+               r->set_dense(true);
+               r->set_by_descriptor(true);
+             }));
   // Training parameters.
   auto tr = [&](const std::function<void(v1::TrainRequest*)>& edit) {
     v1::TrainRequest r;

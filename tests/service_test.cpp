@@ -515,6 +515,20 @@ TEST(Service, FsgCommandsLocallyAndOnStoredShapesAgree) {
     EXPECT_GE(cl["matches"][m]["distance"].get<double>(), 0);
   }
 
+  // Dense: the same map locally and on the stored shapes, one image per vertex of A, and
+  // sparse matches read off it.
+  ASSERT_EQ(runClient("correspond " + a + " " + b + " --dense --json", &local), 0) << local;
+  ASSERT_EQ(runClient(srv + "correspond --ids " + std::to_string(ra.id()) + " " +
+                          std::to_string(rb.id()) + " --dense --json",
+                      &remote),
+            0)
+      << remote;
+  const auto dl = nlohmann::json::parse(local), dr = nlohmann::json::parse(remote);
+  ASSERT_EQ(dl["map"].size(), dl["vertices_a"].get<size_t>());
+  EXPECT_EQ(dl["map"], dr["map"]);
+  for (int m = 0; m < 10; ++m)
+    EXPECT_EQ(cl["matches"][m]["b"], dl["map"][cl["matches"][m]["a"].get<int>()]);
+
   ASSERT_EQ(runClient("segment " + a + " --k 5 --json", &local), 0) << local;
   ASSERT_EQ(runClient(srv + "segment --id " + std::to_string(ra.id()) + " --k 5 --json", &remote),
             0)
