@@ -8,6 +8,7 @@ add_library(shape_client_commands
   evaluate_server.cpp
   ingest_command.cpp
   records_commands.cpp
+  svg_plot.cpp
   train_commands.cpp
   fsg_commands.cpp
   correspondence_commands.cpp)

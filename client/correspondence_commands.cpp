@@ -8,6 +8,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "svg_plot.h"
+
 namespace shape {
 namespace {
 
@@ -48,37 +50,13 @@ void addDenseMapFlags(CLI::App* c, DenseMapOptions& o) {
 }
 
 std::string errorCurveSvg(const std::vector<double>& curve, const std::string& title) {
-  const int W = 480, H = 400, L = 60, T = 40, S = 300;  // plot square S x S at (L, T)
-  const std::vector<double> t = errorCurveThresholds();
-  const double x_max = 0.25;
-  std::ostringstream s;
-  s << std::fixed << std::setprecision(2);
-  s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << W << "\" height=\"" << H
-    << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
-    << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
-    << "<text x=\"" << W / 2 << "\" y=\"22\" text-anchor=\"middle\" font-size=\"14\">" << title
-    << "</text>\n";
-  for (int i = 0; i <= 10; ++i) {
-    const double x = L + S * i / 10.0, y = T + S - S * i / 10.0;
-    s << "<line x1=\"" << x << "\" y1=\"" << T << "\" x2=\"" << x << "\" y2=\"" << T + S
-      << "\" stroke=\"#ddd\"/>\n<line x1=\"" << L << "\" y1=\"" << y << "\" x2=\"" << L + S
-      << "\" y2=\"" << y << "\" stroke=\"#ddd\"/>\n";
-    if (i % 2 == 0)
-      s << "<text x=\"" << x << "\" y=\"" << T + S + 16 << "\" text-anchor=\"middle\">"
-        << std::setprecision(3) << x_max * i / 10.0 << std::setprecision(2) << "</text>\n<text x=\""
-        << L - 8 << "\" y=\"" << y + 4 << "\" text-anchor=\"end\">" << i / 10.0 << "</text>\n";
-  }
-  s << "<rect x=\"" << L << "\" y=\"" << T << "\" width=\"" << S << "\" height=\"" << S
-    << "\" fill=\"none\" stroke=\"black\"/>\n"
-    << "<text x=\"" << L + S / 2 << "\" y=\"" << T + S + 36
-    << "\" text-anchor=\"middle\">geodesic error / sqrt(area)</text>\n"
-    << "<text x=\"18\" y=\"" << T + S / 2 << "\" text-anchor=\"middle\" transform=\"rotate(-90 18 "
-    << T + S / 2 << ")\">share of vertices</text>\n<polyline fill=\"none\" stroke=\"#c0392b\" "
-    << "stroke-width=\"2\" points=\"";
-  for (size_t i = 0; i < curve.size() && i < t.size(); ++i)
-    s << L + S * t[i] / x_max << "," << T + S - S * curve[i] << " ";
-  s << "\"/>\n</svg>\n";
-  return s.str();
+  SvgPlot plot;
+  plot.title = title;
+  plot.x_label = "geodesic error / sqrt(area)";
+  plot.y_label = "share of vertices";
+  plot.x_max = 0.25;
+  plot.x_tick_digits = 3;
+  return svgLinePlot(plot, errorCurveThresholds(), curve);
 }
 
 int runCorrespondEval(const CorrespondEvalArgs& a, std::ostream& out, std::ostream& err) {

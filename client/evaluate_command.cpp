@@ -14,6 +14,7 @@
 
 #include "command_util.h"
 #include "evaluate_server.h"
+#include "svg_plot.h"
 #include "util/error.h"
 
 namespace shape {
@@ -32,39 +33,12 @@ void printRow(std::ostream& out, const std::string& name, const Scores& s) {
 }  // namespace
 
 std::string precisionRecallSvg(const RetrievalReport& report, const std::string& title) {
-  const int W = 480, H = 400, L = 60, T = 40, S = 300;  // plot square S x S at (L, T)
-  std::ostringstream s;
-  s << std::fixed << std::setprecision(2);
-  s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << W << "\" height=\"" << H
-    << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
-    << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
-    << "<text x=\"" << W / 2 << "\" y=\"22\" text-anchor=\"middle\" font-size=\"14\">" << title
-    << "</text>\n";
-  for (int i = 0; i <= 10; ++i) {
-    const double x = L + S * i / 10.0, y = T + S - S * i / 10.0;
-    s << "<line x1=\"" << x << "\" y1=\"" << T << "\" x2=\"" << x << "\" y2=\"" << T + S
-      << "\" stroke=\"#ddd\"/>\n<line x1=\"" << L << "\" y1=\"" << y << "\" x2=\"" << L + S
-      << "\" y2=\"" << y << "\" stroke=\"#ddd\"/>\n";
-    if (i % 2 == 0)
-      s << "<text x=\"" << x << "\" y=\"" << T + S + 16 << "\" text-anchor=\"middle\">" << i / 10.0
-        << "</text>\n<text x=\"" << L - 8 << "\" y=\"" << y + 4 << "\" text-anchor=\"end\">"
-        << i / 10.0 << "</text>\n";
-  }
-  s << "<rect x=\"" << L << "\" y=\"" << T << "\" width=\"" << S << "\" height=\"" << S
-    << "\" fill=\"none\" stroke=\"black\"/>\n"
-    << "<text x=\"" << L + S / 2 << "\" y=\"" << T + S + 36
-    << "\" text-anchor=\"middle\">recall</text>\n"
-    << "<text x=\"18\" y=\"" << T + S / 2 << "\" text-anchor=\"middle\" transform=\"rotate(-90 18 "
-    << T + S / 2 << ")\">precision</text>\n<polyline fill=\"none\" stroke=\"#c0392b\" "
-    << "stroke-width=\"2\" points=\"";
-  for (size_t i = 0; i < report.recall.size(); ++i)
-    s << L + S * report.recall[i] << "," << T + S - S * report.precision[i] << " ";
-  s << "\"/>\n";
-  for (size_t i = 0; i < report.recall.size(); ++i)
-    s << "<circle cx=\"" << L + S * report.recall[i] << "\" cy=\""
-      << T + S - S * report.precision[i] << "\" r=\"2.5\" fill=\"#c0392b\"/>\n";
-  s << "</svg>\n";
-  return s.str();
+  SvgPlot plot;
+  plot.title = title;
+  plot.x_label = "recall";
+  plot.y_label = "precision";
+  plot.dots = true;
+  return svgLinePlot(plot, report.recall, report.precision);
 }
 
 void printEvaluation(const EvaluationView& v, bool json, const std::string& plot_svg,

@@ -3,25 +3,8 @@
 #include <cmath>
 
 #include "util/error.h"
-#include "util/timer.h"
 
 namespace shape {
-
-FsgShape shapeWithBasis(PreparedMesh mesh, int eigenpairs, const Cancellation& cancel) {
-  FsgShape s;
-  s.mesh = std::move(mesh);
-  Stopwatch w;
-  EigenOptions e;
-  e.k = eigenpairs;
-  s.basis = computeEigenbasis(s.mesh.mesh, e, cancel);
-  s.seconds["spectrum"] = w.lap();
-  s.input_of.assign(s.mesh.mesh.numVertices(), -1);
-  for (size_t in = 0; in < s.mesh.vertex_map.size(); ++in) {
-    const int p = s.mesh.vertex_map[in];
-    if (p >= 0 && s.input_of[p] < 0) s.input_of[p] = static_cast<int>(in);
-  }
-  return s;
-}
 
 ShapeDenseMap shapeDenseMap(const FsgShape& a, const FsgShape& b, const DenseMapOptions& o,
                             const Cancellation& cancel) {

@@ -11,10 +11,6 @@
 
 namespace shape {
 
-// An FsgShape with its eigenbasis (k = eigenpairs, capped at #V - 1) and no FSG descriptor
-// (`descriptor` left empty): all a dense map needs. Throws what computeEigenbasis throws.
-FsgShape shapeWithBasis(PreparedMesh mesh, int eigenpairs, const Cancellation& cancel = {});
-
 struct ShapeDenseMap {
   DenseMap prepared;     // on the prepared meshes
   std::vector<int> map;  // input vertex of A -> input vertex of B; -1 where repair removed it

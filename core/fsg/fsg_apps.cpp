@@ -11,8 +11,7 @@
 
 namespace shape {
 
-FsgShape fsgShape(PreparedMesh mesh, const FsgOptions& options, int eigenpairs,
-                  const Cancellation& cancel) {
+FsgShape shapeWithBasis(PreparedMesh mesh, int eigenpairs, const Cancellation& cancel) {
   FsgShape s;
   s.mesh = std::move(mesh);
   Stopwatch w;
@@ -20,13 +19,20 @@ FsgShape fsgShape(PreparedMesh mesh, const FsgOptions& options, int eigenpairs,
   e.k = eigenpairs;
   s.basis = computeEigenbasis(s.mesh.mesh, e, cancel);
   s.seconds["spectrum"] = w.lap();
-  s.descriptor = fsgDescriptor(s.basis, options, cancel);
-  s.seconds["descriptor"] = w.lap();
   s.input_of.assign(s.mesh.mesh.numVertices(), -1);
   for (size_t in = 0; in < s.mesh.vertex_map.size(); ++in) {
     const int p = s.mesh.vertex_map[in];
     if (p >= 0 && s.input_of[p] < 0) s.input_of[p] = static_cast<int>(in);
   }
+  return s;
+}
+
+FsgShape fsgShape(PreparedMesh mesh, const FsgOptions& options, int eigenpairs,
+                  const Cancellation& cancel) {
+  FsgShape s = shapeWithBasis(std::move(mesh), eigenpairs, cancel);
+  Stopwatch w;
+  s.descriptor = fsgDescriptor(s.basis, options, cancel);
+  s.seconds["descriptor"] = w.lap();
   return s;
 }
 

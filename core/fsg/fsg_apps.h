@@ -27,7 +27,12 @@ struct FsgShape {
   int preparedVertex(int input_vertex) const;
 };
 
-// Eigenbasis (k = eigenpairs, capped at #V - 1) and descriptor of a prepared mesh. Throws
+// An FsgShape with its eigenbasis (k = eigenpairs, capped at #V - 1) and the map back to
+// the input's vertex numbers, but no FSG descriptor (`descriptor` left empty): all a dense
+// map needs. Throws what computeEigenbasis throws.
+FsgShape shapeWithBasis(PreparedMesh mesh, int eigenpairs, const Cancellation& cancel = {});
+
+// shapeWithBasis and the FSG descriptor of a prepared mesh. Throws
 // Error(kCancelled) once `cancel` fires (checked inside both stages).
 FsgShape fsgShape(PreparedMesh mesh, const FsgOptions& options, int eigenpairs = 100,
                   const Cancellation& cancel = {});
