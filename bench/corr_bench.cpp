@@ -16,6 +16,7 @@
 #include "mesh/geodesic_distance.h"
 #include "mesh/prepare_mesh.h"
 #include "mesh/primitives.h"
+#include "util/allocator.h"
 #include "util/timer.h"
 
 namespace {
@@ -31,6 +32,7 @@ double cpuSeconds() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  shape::tuneAllocatorForLargeMatrices();
   int nu = 100, nv = 251, k = 100, repeat = 1;
   bool score = true;
   shape::DenseMapOptions options;

@@ -13,9 +13,11 @@
 #include "fsg/fsg_descriptor.h"
 #include "mesh/prepare_mesh.h"
 #include "mesh/primitives.h"
+#include "util/allocator.h"
 #include "util/timer.h"
 
 int main(int argc, char** argv) {
+  shape::tuneAllocatorForLargeMatrices();
   int side = 100, k = 100;
   std::vector<double> scales = {0.05, 0.25};
   for (int i = 1; i + 1 < argc; i += 2) {

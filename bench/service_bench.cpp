@@ -37,6 +37,7 @@
 #include "collection/collection.h"
 #include "retrieval/dataset.h"
 #include "service.h"
+#include "util/allocator.h"
 #include "util/file.h"
 #include "util/timer.h"
 
@@ -365,6 +366,7 @@ int restartBench(const std::string& dataset, int total, int deletes, int inserts
 }  // namespace
 
 int main(int argc, char** argv) {
+  shape::tuneAllocatorForLargeMatrices();
   if (argc < 2 || std::string(argv[1]) == "--help") {
     std::cerr << "usage: shape-bench-service DATASET [--jobs 2] [--total 100000] [--queries 1000]"
                  " [--mesh-queries 200] [--index auto|kdtree|kmeans] [--checks N] [--candidates N] "

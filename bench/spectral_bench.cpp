@@ -25,6 +25,7 @@
 #include "mesh/prepare_mesh.h"
 #include "mesh/primitives.h"
 #include "spectral/eigenbasis.h"
+#include "util/allocator.h"
 #include "util/timer.h"
 
 namespace {
@@ -78,6 +79,7 @@ void writeObj(const shape::Mesh& m, const std::string& path) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  shape::tuneAllocatorForLargeMatrices();
   int k = 150, repeat = 3, ncv = 0;
   bool spectra = false, profile = false, with_sgws = true;
   int block = 6, slices = 2;

@@ -17,6 +17,7 @@
 #include "ingest_command.h"
 #include "records_commands.h"
 #include "train_commands.h"
+#include "util/allocator.h"
 #include "util/error.h"
 
 namespace {
@@ -38,6 +39,7 @@ std::unique_ptr<shape::v1::ShapeRetrieval::StubInterface> openChannel(
 }  // namespace
 
 int main(int argc, char** argv) {
+  shape::tuneAllocatorForLargeMatrices();
   CLI::App app{"shape-client: non-rigid 3D shape retrieval (spectral graph wavelet signatures)"};
   app.require_subcommand(1);
   app.fallthrough();

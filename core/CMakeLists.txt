@@ -2,7 +2,7 @@
 # util -> mesh -> spectral -> descriptors -> bof -> fsg -> retrieval -> store, index -> collection;
 # correspondence (dense maps) sits on fsg and retrieval's data sets, beside store and index.
 
-add_library(shape_util util/error.cpp util/file.cpp util/cancel.cpp)
+add_library(shape_util util/error.cpp util/file.cpp util/cancel.cpp util/allocator.cpp)
 target_include_directories(shape_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 shape_warnings(shape_util)
 

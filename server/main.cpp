@@ -17,6 +17,7 @@
 #include "server_flags.h"
 #include "service.h"
 #include "shutdown_deadline.h"
+#include "util/allocator.h"
 #include "worker_role.h"
 
 namespace {
@@ -82,6 +83,7 @@ int serve(const shape::ServerFlags& f, const shape::ServiceOptions& service_opti
 }  // namespace
 
 int main(int argc, char** argv) {
+  shape::tuneAllocatorForLargeMatrices();
   CLI::App app{"shape-server: the non-rigid 3D shape retrieval service (gRPC over SQLite + FLANN)"};
   shape::ServerFlags flags;
   shape::addServerFlags(app, flags);

@@ -5,8 +5,13 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include "descriptors/hks.h"
 #include "mesh/prepare_mesh.h"
@@ -15,6 +20,7 @@
 #include "spectral/eigenbasis.h"
 #include "spectral/laplacian.h"
 #include "test_util.h"
+#include "util/allocator.h"
 #include "util/cancel.h"
 #include "util/error.h"
 #include "util/timer.h"
@@ -207,7 +213,7 @@ TEST(Eigenbasis, ManyIdenticalComponentsFailWithAReasonAboutThem) {
   const Mesh m = unitArea(disjointUnion(pieces));
   ASSERT_GE(m.numVertices(), 800);  // not the dense path
   EigenOptions o;
-  o.k = 97;  // what the retrieval defaults give 810 vertices (k_fraction 0.12)
+  o.k = 97;  // below the 150 cap, as the retrieval defaults solve meshes of this size
   std::string message;
   EXPECT_EQ(thrownCode([&] { computeEigenbasis(m, o); }, &message), "numerical_failure");
   EXPECT_NE(message.find("15 connected components"), std::string::npos) << message;
@@ -356,6 +362,29 @@ TEST(Reference, SlicedSolverMatchesIndependentCodeAndOneSolve) {
     ++checked;
   }
   EXPECT_GT(checked, 0);
+}
+
+// After tuneAllocatorForLargeMatrices a block the size of a 50k-vertex eigenbasis comes from
+// the heap (glibc's default maps such a block and unmaps it on free), and a freed one is
+// kept for the next shape instead of being returned to the kernel.
+TEST(Allocator, LargeMatricesComeFromTheKeptHeap) {
+#if defined(__GLIBC__)
+  const char* tunables = std::getenv("GLIBC_TUNABLES");
+  if (tunables && std::strstr(tunables, "glibc.malloc."))
+    GTEST_SKIP() << "GLIBC_TUNABLES sets malloc tunables, which win over this setting";
+  ASSERT_TRUE(tuneAllocatorForLargeMatrices());
+  const size_t bytes = 50000ull * 150 * sizeof(double);  // 60 MB
+  const size_t mapped_before = mallinfo2().hblkhd;
+  void* block = std::malloc(bytes);
+  ASSERT_NE(block, nullptr);
+  static_cast<volatile char*>(block)[bytes - 1] = 1;
+  EXPECT_EQ(mallinfo2().hblkhd, mapped_before) << "the block was mmap()ed";
+  std::free(block);
+  const struct mallinfo2 after_free = mallinfo2();
+  EXPECT_GE(after_free.fordblks, bytes) << "the freed block went back to the kernel";
+#else
+  GTEST_SKIP() << "allocator settings are glibc's; this C library keeps its own";
+#endif
 }
 
 }  // namespace

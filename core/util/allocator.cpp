@@ -1,0 +1,26 @@
+#include "util/allocator.h"
+
+#include <cstdlib>  // defines __GLIBC__ on glibc
+#include <cstring>
+
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
+namespace shape {
+
+bool tuneAllocatorForLargeMatrices() {
+#if defined(__GLIBC__)
+  const char* tunables = std::getenv("GLIBC_TUNABLES");
+  if (tunables && std::strstr(tunables, "glibc.malloc.")) return false;  // the user's choice
+  constexpr int kMmapThreshold = 256 << 20;
+  constexpr int kTrimThreshold = 512 << 20;
+  const bool mmap_ok = mallopt(M_MMAP_THRESHOLD, kMmapThreshold) == 1;
+  const bool trim_ok = mallopt(M_TRIM_THRESHOLD, kTrimThreshold) == 1;
+  return mmap_ok && trim_ok;
+#else
+  return false;
+#endif
+}
+
+}  // namespace shape
