@@ -197,6 +197,11 @@ ClientCommand addEvaluateCommand(CLI::App& app) {
                 "Cap k at this fraction of each mesh's vertex count (0 = no cap)")
       ->default_val(o.k_fraction)
       ->check(CLI::Range(0.0, 1.0));
+  c->add_option("--edges-per-wavelength", o.edges_per_wavelength,
+                "Also keep only the eigenpairs each mesh resolves: wavelength 2pi/sqrt(lambda) "
+                "of at least S mean edge lengths (0 = off)")
+      ->default_val(o.edges_per_wavelength)
+      ->check(CLI::Range(0.0, 100.0));
   c->add_option("--faces", o.prepare.target_faces,
                 "Simplify every mesh to at most N faces first (0 = keep)")
       ->default_val(0)

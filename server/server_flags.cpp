@@ -127,6 +127,16 @@ void addServerFlags(CLI::App& app, ServerFlags& f) {
                  "Point signatures of a new database (sgws, hks, wks, sihks, or several joined "
                  "by +); an existing one must be opened with the ones it was made with")
       ->default_val(f.descriptor);
+  app.add_option("--k-fraction", options.pipeline.k_fraction,
+                 "Eigenpairs of a new database: at most this fraction of each mesh's vertices "
+                 "(0 = no cap); an existing one must be opened with the value it was made with")
+      ->default_val(options.pipeline.k_fraction)
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--edges-per-wavelength", options.pipeline.edges_per_wavelength,
+                 "Eigenpairs of a new database: only those whose wavelength spans at least S "
+                 "mean edge lengths of the mesh (0 = off)")
+      ->default_val(options.pipeline.edges_per_wavelength)
+      ->check(CLI::Range(0.0, 100.0));
   app.add_option("--expand", options.pipeline.query_expansion,
                  "Query expansion: also average the distances of the query's N nearest (0 = off)")
       ->default_val(options.pipeline.query_expansion)

@@ -378,6 +378,57 @@ TEST(SpectrumChannel, PosesOfOneShapeAreNearerThanOtherShapes) {
   EXPECT_LT(spectrumDistance(straight, bent), 0.5 * spectrumDistance(bent, thin));
 }
 
+// The eigenpairs a mesh resolves: wavelength 2π/√λ of at least s mean edges. Spheres of
+// 162, 642 and 2,562 vertices: the cut falls exactly where a full solve crosses the bound,
+// the count follows Weyl's law (π A / (s h)²) and grows with the vertices up to the cap.
+TEST(EigenpairRule, KeepsWhatTheMeshResolvesAndGrowsWithResolutionAsWeylSays) {
+  RetrievalOptions o;
+  o.k_fraction = 0;
+  o.edges_per_wavelength = 4.5;
+  RetrievalOptions all = o;
+  all.edges_per_wavelength = 0;
+  std::vector<int> kept;
+  for (int subdivisions : {2, 3, 4}) {
+    const PreparedMesh p = prepareMesh(icosphere(subdivisions), o.prepare);
+    const Eigenbasis basis = computeShapeSpectrum(p.mesh, o);
+    const Eigenbasis full = computeShapeSpectrum(p.mesh, all);
+    ASSERT_EQ(full.size(), std::min(o.eigen.k, p.mesh.numVertices() - 1));
+    const int k = basis.size();
+    kept.push_back(k);
+    ASSERT_EQ(basis.vectors.cols(), k);
+    const double h = meanEdgeLength(p.mesh);
+    const double bound = std::pow(2 * M_PI / (o.edges_per_wavelength * h), 2);
+    // Every kept eigenvalue is a full solve's, below the bound; the next one is above.
+    for (int l = 0; l < k; ++l) {
+      EXPECT_NEAR(basis.values[l], full.values[l], 1e-7 * (1 + full.values[l]));
+      EXPECT_LE(basis.values[l], bound);
+    }
+    if (k < full.size()) {
+      EXPECT_GT(full.values[k], bound) << subdivisions;
+    }
+    const double weyl = surfaceArea(p.mesh) * bound / (4 * M_PI);
+    if (k < o.eigen.k) {
+      EXPECT_GT(k, 0.6 * weyl) << subdivisions;
+      EXPECT_LT(k, 1.5 * weyl) << subdivisions;
+    }
+  }
+  EXPECT_GT(kept[1], 2.5 * kept[0]);  // four times the vertices
+  EXPECT_EQ(kept[2], o.eigen.k);      // 2,562 vertices resolve more than the cap
+}
+
+// The wavelength rule is off by default, so the default description is the one every
+// database made so far stores; the rule, when on, is part of it.
+TEST(EigenpairRule, DescriptionsCarryTheRuleOnlyWhenItIsOn) {
+  RetrievalOptions o;
+  EXPECT_EQ(describeFeatureOptions(o),
+            "faces=0 k=150 k_fraction=0.12 mass=barycentric descriptor=sgws+sihks R=3 "
+            "scales=paper dedup=0");
+  const PreparedMesh p = prepareMesh(icosphere(3), o.prepare);  // 642 vertices
+  EXPECT_EQ(computeShapeSpectrum(p.mesh, o).size(), 77);        // 12 % of them
+  o.edges_per_wavelength = 5;
+  EXPECT_NE(describeFeatureOptions(o).find(" edges_per_wavelength=5 "), std::string::npos);
+}
+
 TEST(Retrieval, QueryExpansionAveragesTheNearestNeighboursRows) {
   // Four shapes; 0's nearest is 1, 1's is 0, 2's is 3, 3's is 2 (D(2,3) = 1 < D(2,1) = 4).
   Eigen::MatrixXd D(4, 4);

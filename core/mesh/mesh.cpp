@@ -17,4 +17,13 @@ Eigen::VectorXd faceAreas(const Mesh& mesh) {
 
 double surfaceArea(const Mesh& mesh) { return faceAreas(mesh).sum(); }
 
+double meanEdgeLength(const Mesh& mesh) {
+  if (mesh.numFaces() == 0) return 0;
+  double sum = 0;
+  for (int f = 0; f < mesh.numFaces(); ++f)
+    for (int e = 0; e < 3; ++e)
+      sum += (mesh.V.row(mesh.F(f, e)) - mesh.V.row(mesh.F(f, (e + 1) % 3))).norm();
+  return sum / (3.0 * mesh.numFaces());
+}
+
 }  // namespace shape

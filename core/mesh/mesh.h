@@ -22,4 +22,7 @@ Eigen::VectorXd faceAreas(const Mesh& mesh);
 // Total surface area.
 double surfaceArea(const Mesh& mesh);
 
+// Mean length of the faces' edges (each face's three; an interior edge counts twice).
+double meanEdgeLength(const Mesh& mesh);
+
 }  // namespace shape

@@ -40,14 +40,30 @@ PreparedMesh readShapeMesh(const std::string& bytes, const std::string& format,
 
 Eigenbasis computeShapeSpectrum(const Mesh& mesh, const RetrievalOptions& options,
                                 const Cancellation& cancel) {
-  return computeEigenbasis(mesh, eigenOptionsFor(options, mesh.numVertices()), cancel);
+  EigenOptions eigen = eigenOptionsFor(options, mesh);
+  for (;;) {
+    Eigenbasis basis = computeEigenbasis(mesh, eigen, cancel);
+    const int kept = resolvedEigenpairs(basis.values, options, mesh);
+    // Every computed eigenvalue resolved, below the cap: Weyl's prediction fell short.
+    if (kept == basis.size() && basis.size() < options.eigen.k &&
+        basis.size() < mesh.numVertices() - 1 && options.edges_per_wavelength > 0) {
+      eigen.k = std::min(options.eigen.k, 2 * eigen.k);
+      continue;
+    }
+    if (kept < basis.size()) {
+      basis.values.conservativeResize(kept);
+      basis.vectors.conservativeResize(Eigen::NoChange, kept);
+    }
+    return basis;
+  }
 }
 
 Eigenbasis cachedShapeSpectrum(const std::string& bytes, const std::string& path,
                                const RetrievalOptions& options, const SpectrumCache& cache,
                                bool* cache_hit, const Cancellation& cancel) {
   EigenOptions keyed = options.eigen;
-  keyed.k = options.eigen.k * 1000003 + static_cast<int>(options.k_fraction * 1e6);
+  keyed.k = options.eigen.k * 1000003 + static_cast<int>(options.k_fraction * 1e6) +
+            static_cast<int>(options.edges_per_wavelength * 1e3) * 7919;
   const std::string key = SpectrumCache::key(bytes, options.prepare, keyed);
   if (auto cached = cache.load(key)) {
     if (cache_hit) *cache_hit = true;

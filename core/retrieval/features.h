@@ -49,8 +49,9 @@ PreparedMesh readShapeMesh(const std::string& bytes, const std::string& format,
                            const std::string& name, const RetrievalOptions& options,
                            const ShapeLimits& limits);
 
-// The eigenbasis the options ask for on an already prepared (repaired, unit-area) mesh:
-// k capped by the vertex count (eigenOptionsFor). Throws what computeEigenbasis throws.
+// The eigenbasis the options ask for on an already prepared (repaired, unit-area) mesh: at
+// most eigen.k eigenpairs, cut to those the mesh resolves (resolvedEigenpairs). Throws what
+// computeEigenbasis throws.
 Eigenbasis computeShapeSpectrum(const Mesh& mesh, const RetrievalOptions& options,
                                 const Cancellation& cancel = {});
 

@@ -1,6 +1,7 @@
 #include "retrieval/options.h"
 
 #include <algorithm>
+#include <cmath>
 #include <sstream>
 
 #include "util/error.h"
@@ -9,8 +10,10 @@ namespace shape {
 
 std::string describeOptions(const RetrievalOptions& o) {
   std::ostringstream s;
-  s << "faces=" << o.prepare.target_faces << " k=" << o.eigen.k << " k_fraction=" << o.k_fraction
-    << " mass=" << massTypeName(o.eigen.mass) << " descriptor=" << descriptorChannelsName(o);
+  s << "faces=" << o.prepare.target_faces << " k=" << o.eigen.k << " k_fraction=" << o.k_fraction;
+  // Absent when 0, so that the descriptions stored before the rule existed still match.
+  if (o.edges_per_wavelength > 0) s << " edges_per_wavelength=" << o.edges_per_wavelength;
+  s << " mass=" << massTypeName(o.eigen.mass) << " descriptor=" << descriptorChannelsName(o);
   const std::vector<DescriptorOptions> channels = channelOptions(o);
   auto uses = [&](DescriptorType t) {
     return std::any_of(channels.begin(), channels.end(),
@@ -48,11 +51,42 @@ std::string describeFeatureOptions(const RetrievalOptions& o) {
   return all.substr(0, all.find(" vocab="));
 }
 
-EigenOptions eigenOptionsFor(const RetrievalOptions& options, int vertices) {
+namespace {
+
+constexpr int kMinEigenpairs = 8;
+
+// (2π / (s h))²: the largest eigenvalue whose wavelength spans s edges of length h.
+double resolvedBound(const RetrievalOptions& options, const Mesh& mesh) {
+  const double h = meanEdgeLength(mesh);
+  const double wavelength = options.edges_per_wavelength * h;
+  return wavelength > 0 ? std::pow(2 * M_PI / wavelength, 2) : 0;
+}
+
+}  // namespace
+
+EigenOptions eigenOptionsFor(const RetrievalOptions& options, const Mesh& mesh) {
   EigenOptions e = options.eigen;
   if (options.k_fraction > 0)
-    e.k = std::min(e.k, std::max(8, static_cast<int>(options.k_fraction * vertices)));
+    e.k = std::min(
+        e.k, std::max(kMinEigenpairs, static_cast<int>(options.k_fraction * mesh.numVertices())));
+  if (options.edges_per_wavelength > 0) {
+    // Weyl's law: about A Λ / 4π eigenvalues lie below Λ; solve a third more (and 8) so the
+    // cut falls on computed eigenvalues (computeShapeSpectrum solves again if it does not).
+    const double predicted = surfaceArea(mesh) * resolvedBound(options, mesh) / (4 * M_PI);
+    if (std::isfinite(predicted) && predicted < e.k)
+      e.k = std::max(kMinEigenpairs, static_cast<int>(std::ceil(1.34 * predicted)) + 8);
+  }
   return e;
+}
+
+int resolvedEigenpairs(const Eigen::VectorXd& values, const RetrievalOptions& options,
+                       const Mesh& mesh) {
+  const int n = static_cast<int>(values.size());
+  if (options.edges_per_wavelength <= 0) return n;
+  const double bound = resolvedBound(options, mesh);
+  int kept = 0;
+  while (kept < n && values[kept] <= bound) ++kept;
+  return std::min(n, std::max(kept, kMinEigenpairs));
 }
 
 std::vector<DescriptorOptions> channelOptions(const RetrievalOptions& options) {

@@ -41,8 +41,15 @@ struct RetrievalOptions {
   // neighbours per node, α = 0.5 (retrieval/diffusion.h). A query-time option too.
   DiffusionOptions diffusion{10, 0.5, 100};
   // Cap on k as a fraction of a shape's vertex count (0 = no cap): on coarse meshes the
-  // upper spectrum is discretisation, not shape (docs/design.md).
+  // upper spectrum is discretisation, not shape. By Weyl's law (λ_l ≈ 4πl/A) 12 % keeps the
+  // eigenpairs whose wavelength 2π/√λ spans at least 4.8 edges of a mesh of equilateral
+  // triangles (docs/design.md).
   double k_fraction = 0.12;
+  // The same criterion measured on each mesh instead (0 = off): keep the eigenpairs whose
+  // wavelength spans at least this many of the mesh's mean edge lengths h, λ h² ≤ (2π/s)²,
+  // the product that bounds a linear element's relative eigenvalue error. It varies k
+  // between meshes of one vertex count and measured no better (docs/design.md).
+  double edges_per_wavelength = 0;
   RetrievalOptions() {
     descriptor.sgws.resolution = 3;
     vocabulary.size = 64;
@@ -63,8 +70,15 @@ std::string describeAllOptions(const RetrievalOptions& options);
 // before the vocabulary): a database holds features of one such kind only.
 std::string describeFeatureOptions(const RetrievalOptions& options);
 
-// The eigen options used for a mesh of n vertices (k capped by k_fraction).
-EigenOptions eigenOptionsFor(const RetrievalOptions& options, int vertices);
+// The eigen options used to solve a mesh: k capped by k_fraction and, with
+// edges_per_wavelength, by Weyl's prediction of the resolved count (with a margin, so that
+// resolvedEigenpairs can cut on the computed eigenvalues).
+EigenOptions eigenOptionsFor(const RetrievalOptions& options, const Mesh& mesh);
+
+// How many of `values` (ascending) the mesh resolves: those with λ h² ≤ (2π/s)² for the
+// mesh's mean edge length h and s = edges_per_wavelength (all when s = 0), at least 8.
+int resolvedEigenpairs(const Eigen::VectorXd& values, const RetrievalOptions& options,
+                       const Mesh& mesh);
 
 // One DescriptorOptions per spectral channel: descriptor, then a copy for each fused type
 // ({} with use_fsg).
