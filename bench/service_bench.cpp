@@ -34,6 +34,7 @@
 #include <sstream>
 #include <thread>
 
+#include "bof/pyramid.h"
 #include "collection/collection.h"
 #include "retrieval/dataset.h"
 #include "service.h"
@@ -188,6 +189,10 @@ void addSynthetic(const std::string& db, int count, unsigned seed, const std::st
   std::vector<int> segment;  // words of each channel (one channel: all of them)
   for (const auto& c : active.vocabulary.channels) segment.push_back(c.words);
   if (segment.empty()) segment.push_back(active.vocabulary.size());
+  const int histogram_length =
+      shape::pyramidLength(active.vocabulary.size(), active.pyramid.levels);
+  for (const auto& r : real)
+    if (r.second.size() < histogram_length) throw std::runtime_error("short stored pyramid");
   std::mt19937 rng(seed);
   std::uniform_int_distribution<size_t> pick(0, real.size() - 1);
   std::uniform_real_distribution<double> mix(0, 0.3);
@@ -196,12 +201,15 @@ void addSynthetic(const std::string& db, int count, unsigned seed, const std::st
     std::vector<std::pair<std::string, Eigen::VectorXd>> batch;
     for (int b = 0; b < 10000 && done < count; ++b, ++done) {
       const double t = mix(rng);
-      const Eigen::VectorXd m = (1 - t) * real[pick(rng)].second + t * real[pick(rng)].second;
-      Eigen::VectorXd v = m;
-      for (int j = 0; j < v.size(); ++j) v[j] = std::max(0.0, v[j] * (1 + noise(rng)));
+      const Eigen::VectorXd& a = real[pick(rng)].second;
+      const Eigen::VectorXd m = (1 - t) * a + t * real[pick(rng)].second;
+      // The partitions are mixed and noised; the spectrum channel's entries after them (a
+      // count, then the terms) are the first shape's, as they are.
+      Eigen::VectorXd v = a;
+      for (int j = 0; j < histogram_length; ++j) v[j] = std::max(0.0, m[j] * (1 + noise(rng)));
       // Every histogram (a partition's words of one descriptor channel) keeps the
       // mixture's mass, so normalisation and channel weights stay those of real shapes.
-      for (int start = 0; start < v.size();) {
+      for (int start = 0; start < histogram_length;) {
         for (int len : segment) {
           auto seg = v.segment(start, len);
           seg *= m.segment(start, len).sum() / std::max(seg.sum(), 1e-12);
@@ -371,7 +379,7 @@ int main(int argc, char** argv) {
     std::cerr << "usage: shape-bench-service DATASET [--jobs 2] [--total 100000] [--queries 1000]"
                  " [--mesh-queries 200] [--index auto|kdtree|kmeans] [--checks N] [--candidates N] "
                  "[--expand M] [--diffuse N]\n"
-                 "       [--descriptor sgws|sgws+sihks|...]\n"
+                 "       [--descriptor sgws|sgws+sihks|...] [--vocab WORDS]\n"
                  "       [--restart [--deletes 1000] [--inserts 1000] [--keep-db PATH]]\n";
     return 2;
   }
@@ -425,12 +433,14 @@ int main(int argc, char** argv) {
       options.pipeline.diffusion.neighbours = std::stoi(v);
     else if (f == "--descriptor")
       shape::setDescriptorChannels(options.pipeline, v);
+    else if (f == "--vocab")
+      options.pipeline.vocabulary.size = std::stoi(v);
     else {
       std::cerr << "unknown flag " << f << "\n";
       return 2;
     }
     if (f == "--index" || f == "--checks" || f == "--candidates" || f == "--expand" ||
-        f == "--descriptor") {
+        f == "--descriptor" || f == "--vocab") {
       forward.push_back(f);
       forward.push_back(v);
     }
