@@ -703,6 +703,8 @@ TEST(SpectrumCache, RoundTripsAndIgnoresCorruptEntries) {
   EigenOptions other = eo;
   other.k = 11;
   EXPECT_NE(SpectrumCache::key("bytes", PrepareOptions{}, other), key);
+  EXPECT_EQ(SpectrumCache::key("bytes", PrepareOptions{}, eo, ""), key);
+  EXPECT_NE(SpectrumCache::key("bytes", PrepareOptions{}, eo, "edges_per_wavelength=5"), key);
   test::writeText(dir.file(key + ".eig"), "SHPEIG01garbage");
   EXPECT_FALSE(cache.load(key).has_value());
 }

@@ -6,7 +6,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #if defined(__GLIBC__)
@@ -369,8 +368,7 @@ TEST(Reference, SlicedSolverMatchesIndependentCodeAndOneSolve) {
 // kept for the next shape instead of being returned to the kernel.
 TEST(Allocator, LargeMatricesComeFromTheKeptHeap) {
 #if defined(__GLIBC__)
-  const char* tunables = std::getenv("GLIBC_TUNABLES");
-  if (tunables && std::strstr(tunables, "glibc.malloc."))
+  if (mallocTunedByEnvironment())
     GTEST_SKIP() << "GLIBC_TUNABLES sets malloc tunables, which win over this setting";
   ASSERT_TRUE(tuneAllocatorForLargeMatrices());
   const size_t bytes = 50000ull * 150 * sizeof(double);  // 60 MB

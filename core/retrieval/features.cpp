@@ -1,5 +1,7 @@
 #include "retrieval/features.h"
 
+#include <sstream>
+
 #include "bof/fused_pyramid.h"
 #include "bof/spectrum_channel.h"
 #include "util/error.h"
@@ -62,9 +64,11 @@ Eigenbasis cachedShapeSpectrum(const std::string& bytes, const std::string& path
                                const RetrievalOptions& options, const SpectrumCache& cache,
                                bool* cache_hit, const Cancellation& cancel) {
   EigenOptions keyed = options.eigen;
-  keyed.k = options.eigen.k * 1000003 + static_cast<int>(options.k_fraction * 1e6) +
-            static_cast<int>(options.edges_per_wavelength * 1e3) * 7919;
-  const std::string key = SpectrumCache::key(bytes, options.prepare, keyed);
+  keyed.k = options.eigen.k * 1000003 + static_cast<int>(options.k_fraction * 1e6);
+  std::ostringstream rule;
+  if (options.edges_per_wavelength > 0)
+    rule << "edges_per_wavelength=" << options.edges_per_wavelength;
+  const std::string key = SpectrumCache::key(bytes, options.prepare, keyed, rule.str());
   if (auto cached = cache.load(key)) {
     if (cache_hit) *cache_hit = true;
     return *cached;

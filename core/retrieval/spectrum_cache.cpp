@@ -30,7 +30,7 @@ std::string SpectrumCache::defaultDir() {
 }
 
 std::string SpectrumCache::key(const std::string& bytes, const PrepareOptions& p,
-                               const EigenOptions& e) {
+                               const EigenOptions& e, const std::string& count_rule) {
   std::ostringstream opts;
   opts.precision(17);
   // v2: decimation that refuses collapses turning a face by more than 45° (v1 spectra of
@@ -41,6 +41,7 @@ std::string SpectrumCache::key(const std::string& bytes, const PrepareOptions& p
        << "|block=" << e.block_size << "|ncv=" << e.ncv << "|tol=" << e.tolerance
        << "|dense=" << e.dense_below
        << "|lanczos=2";  // raised whenever the solver's numbers change
+  if (!count_rule.empty()) opts << "|rule=" << count_rule;
   char buf[64];
   std::snprintf(buf, sizeof buf, "%016llx%016llx%08zx",
                 static_cast<unsigned long long>(fnv1a64(bytes)),

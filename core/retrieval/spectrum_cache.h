@@ -20,8 +20,10 @@ class SpectrumCache {
   static std::string defaultDir();
 
   // A hex key over the bytes and the options (FNV-1a 64 of both, plus the sizes).
+  // `count_rule` describes any rule that cuts the solved eigenpairs after the solve (empty:
+  // none, and the key is the one computed before such rules existed).
   static std::string key(const std::string& mesh_bytes, const PrepareOptions& prepare,
-                         const EigenOptions& eigen);
+                         const EigenOptions& eigen, const std::string& count_rule = "");
 
   // A cached basis, or nothing when absent, unreadable or corrupt (then recompute).
   std::optional<Eigenbasis> load(const std::string& key) const;

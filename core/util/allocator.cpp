@@ -9,10 +9,14 @@
 
 namespace shape {
 
+bool mallocTunedByEnvironment() {
+  const char* tunables = std::getenv("GLIBC_TUNABLES");
+  return tunables && std::strstr(tunables, "glibc.malloc.");
+}
+
 bool tuneAllocatorForLargeMatrices() {
 #if defined(__GLIBC__)
-  const char* tunables = std::getenv("GLIBC_TUNABLES");
-  if (tunables && std::strstr(tunables, "glibc.malloc.")) return false;  // the user's choice
+  if (mallocTunedByEnvironment()) return false;  // the user's choice
   constexpr int kMmapThreshold = 256 << 20;
   constexpr int kTrimThreshold = 512 << 20;
   const bool mmap_ok = mallopt(M_MMAP_THRESHOLD, kMmapThreshold) == 1;

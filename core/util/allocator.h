@@ -13,4 +13,7 @@ namespace shape {
 // GLIBC_TUNABLES already sets a glibc.malloc tunable (the user's settings win).
 bool tuneAllocatorForLargeMatrices();
 
+// Whether GLIBC_TUNABLES sets a glibc.malloc tunable (then the function above leaves it).
+bool mallocTunedByEnvironment();
+
 }  // namespace shape
