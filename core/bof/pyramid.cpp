@@ -55,18 +55,44 @@ Eigen::VectorXd buildPyramid(const Eigen::MatrixXd& codes, const Eigen::VectorXd
   return out;
 }
 
+namespace {
+
+// Σ (a-b)²/(a+b) over the entries with a+b > 0, summed in kLanes interleaved partial sums:
+// one running sum would chain every addition to the one before (the compiler may not reorder
+// floating-point additions), which made this the service's slowest loop; independent lanes
+// become one vector register.
+double chi2(const double* a, const double* b, Eigen::Index n) {
+  constexpr int kLanes = 8;
+  double lane[kLanes] = {};
+  Eigen::Index i = 0;
+  for (; i + kLanes <= n; i += kLanes)
+    for (int j = 0; j < kLanes; ++j) {
+      const double s = a[i + j] + b[i + j], d = a[i + j] - b[i + j];
+      lane[j] += s > 0 ? d * d / s : 0.0;
+    }
+  double tail = 0;
+  for (; i < n; ++i) {
+    const double s = a[i] + b[i], d = a[i] - b[i];
+    tail += s > 0 ? d * d / s : 0.0;
+  }
+  double total = tail;
+  for (double v : lane) total += v;
+  return total;
+}
+
+}  // namespace
+
 double vectorDistance(const Eigen::Ref<const Eigen::VectorXd>& a,
                       const Eigen::Ref<const Eigen::VectorXd>& b, HistogramDistance metric) {
+  if (a.size() != b.size())
+    throw Error(ErrorCode::kInvalidArgument, "histograms of different lengths");
   switch (metric) {
     case HistogramDistance::kL1:
       return (a - b).cwiseAbs().sum();
     case HistogramDistance::kL2:
       return (a - b).norm();
-    case HistogramDistance::kChi2: {
-      // Σ (a-b)²/(a+b) over the entries with a+b > 0 (select keeps it vectorised).
-      const auto sum = (a + b).array();
-      return (sum > 0).select((a - b).array().square() / sum, 0.0).sum();
-    }
+    case HistogramDistance::kChi2:
+      return chi2(a.data(), b.data(), a.size());
   }
   return 0;
 }
