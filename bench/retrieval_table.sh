@@ -27,7 +27,7 @@ rows=(
   "diffusion over 50 nearest|--diffuse-pool 50"
   "diffusion with 5 neighbours|--diffuse 5"
   "k from each mesh's edge lengths (wavelength of 5 edges) instead of 12 % of its vertices|--k-fraction 0 --edges-per-wavelength 5"
-  "128 words per channel|--vocab 128"
+  "64 words per channel (the earlier default)|--vocab 64"
   "256 words per channel|--vocab 256"
 )
 # SHAPE_TABLE_ROWS="3 4" prints only those rows (1-based), e.g. to add rows to a table;

@@ -9,6 +9,7 @@
 #include <random>
 #include <set>
 
+#include "index/chi2_distance.h"
 #include "index/index.h"
 #include "test_util.h"
 #include "util/error.h"
@@ -266,6 +267,36 @@ TEST(Index, OneLevelIndexDistanceIsTheFlipAwarePyramidDistance) {
                     vectorDistance(a.cast<double>(), b.cast<double>(), HistogramDistance::kChi2));
   }
   EXPECT_NEAR(best, pyramidDistance(v[0].second, v[1].second, 8, p), 1e-5);
+}
+
+TEST(Index, Chi2ForFlannIsTheWholeSumBelowTheBoundAndAboveItWhenStopped) {
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<float> u(0, 1);
+  const Chi2Distance chi2;
+  for (size_t n : {0, 1, 15, 64, 65, 200, 771}) {
+    std::vector<float> a(n), b(n);
+    for (size_t i = 0; i < n; ++i) {
+      // Every third pair is zero on both sides: skipped, as a + b = 0.
+      a[i] = i % 3 == 0 ? 0 : u(rng);
+      b[i] = i % 3 == 0 ? 0 : u(rng);
+    }
+    double expected = 0;
+    for (size_t i = 0; i < n; ++i)
+      if (a[i] + b[i] > 0) expected += double(a[i] - b[i]) * (a[i] - b[i]) / (a[i] + b[i]);
+    const float whole = chi2(a.data(), b.data(), n);
+    EXPECT_NEAR(whole, expected, 1e-5 * (1 + expected)) << n;
+    EXPECT_FLOAT_EQ(chi2(a.data(), b.data(), n, static_cast<float>(2 * expected + 1)), whole);
+    double by_terms = 0;
+    for (size_t i = 0; i < n; ++i) by_terms += chi2.accum_dist(a[i], b[i], 0);
+    EXPECT_NEAR(by_terms, expected, 1e-5 * (1 + expected)) << n;
+    if (n >= 200) {
+      // A bound a tenth of the sum stops it early, with a partial sum above the bound.
+      const float bound = static_cast<float>(expected / 10);
+      const float stopped = chi2(a.data(), b.data(), n, bound);
+      EXPECT_GT(stopped, bound);
+      EXPECT_LT(stopped, whole);
+    }
+  }
 }
 
 // The n nearest of an index's ranking (its search re-ranks a pool of `pool` candidates).

@@ -16,6 +16,7 @@
 #include <unordered_map>
 #include <unordered_set>
 
+#include "index/chi2_distance.h"
 #include "util/error.h"
 #include "util/file.h"
 #include "util/hash.h"
@@ -48,13 +49,12 @@ struct ChooserL2 {
   friend type member(ChooserL2);
 };
 struct ChooserChi2 {
-  using type = ChooserMember<flann::ChiSquareDistance<float>>;
+  using type = ChooserMember<Chi2Distance>;
   friend type member(ChooserChi2);
 };
 template struct Expose<ChooserL1, &flann::KMeansIndex<flann::L1<float>>::chooseCenters_>;
 template struct Expose<ChooserL2, &flann::KMeansIndex<flann::L2<float>>::chooseCenters_>;
-template struct Expose<ChooserChi2,
-                       &flann::KMeansIndex<flann::ChiSquareDistance<float>>::chooseCenters_>;
+template struct Expose<ChooserChi2, &flann::KMeansIndex<Chi2Distance>::chooseCenters_>;
 template <class Dist>
 struct ChooserOf;
 template <>
@@ -66,7 +66,7 @@ struct ChooserOf<flann::L2<float>> {
   using tag = ChooserL2;
 };
 template <>
-struct ChooserOf<flann::ChiSquareDistance<float>> {
+struct ChooserOf<Chi2Distance> {
   using tag = ChooserChi2;
 };
 
@@ -410,7 +410,7 @@ auto withDistance(HistogramDistance d, F&& make) {
     case HistogramDistance::kChi2:
       break;
   }
-  return make(flann::ChiSquareDistance<float>());
+  return make(Chi2Distance());
 }
 
 }  // namespace

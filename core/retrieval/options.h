@@ -28,7 +28,7 @@ struct RetrievalOptions {
   // (core/fsg/), with these options.
   bool use_fsg = false;
   FsgOptions fsg;
-  VocabularyOptions vocabulary;   // 64 words per channel
+  VocabularyOptions vocabulary;   // 128 words per channel
   Coding coding = Coding::kSoft;  // kernel codebook
   PyramidOptions pyramid;         // levels, level combination, per-level metric
   bool area_weighted = false;     // weight each vertex's code by its lumped mass
@@ -52,7 +52,7 @@ struct RetrievalOptions {
   double edges_per_wavelength = 0;
   RetrievalOptions() {
     descriptor.sgws.resolution = 3;
-    vocabulary.size = 64;
+    vocabulary.size = 128;
     pyramid.levels = 1;
     pyramid.combine = Combine::kSum;
     pyramid.distance = HistogramDistance::kChi2;
