@@ -102,6 +102,31 @@ TEST(Pyramid, FlippingPhi2LeavesEveryDistanceUnchanged) {
   }
 }
 
+TEST(Pyramid, Chi2IsTheSumOverEntriesWithMassAndNeedsEqualLengths) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int n : {0, 1, 7, 8, 9, 64, 257, 768}) {
+    Eigen::VectorXd a(n), b(n);
+    for (int i = 0; i < n; ++i) {
+      a[i] = i % 4 == 0 ? 0 : u(rng);  // every fourth entry empty on both sides
+      b[i] = i % 4 == 0 ? 0 : u(rng);
+    }
+    if (n > 2) b[1] = 0;  // mass on one side only
+    double expected = 0;
+    for (int i = 0; i < n; ++i)
+      if (a[i] + b[i] > 0) expected += (a[i] - b[i]) * (a[i] - b[i]) / (a[i] + b[i]);
+    EXPECT_NEAR(vectorDistance(a, b, HistogramDistance::kChi2), expected, 1e-12 * (1 + expected))
+        << n;
+    EXPECT_EQ(vectorDistance(a, a, HistogramDistance::kChi2), 0.0) << n;
+  }
+  try {
+    vectorDistance(Eigen::VectorXd::Ones(5), Eigen::VectorXd::Ones(6), HistogramDistance::kChi2);
+    FAIL() << "vectors of different lengths were compared";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument);
+  }
+}
+
 TEST(Pyramid, HistogramsSumAsSpecified) {
   const int n = 100, K = 5;
   const Eigen::MatrixXd c = randomCodes(n, K, 3);
