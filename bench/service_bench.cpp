@@ -193,6 +193,17 @@ void addSynthetic(const std::string& db, int count, unsigned seed, const std::st
       shape::pyramidLength(active.vocabulary.size(), active.pyramid.levels);
   for (const auto& r : real)
     if (r.second.size() < histogram_length) throw std::runtime_error("short stored pyramid");
+  // The spectrum channel's entries after the partitions (a count, then the terms): each
+  // term's spread over the real shapes, the scale of its noise below.
+  const Eigen::Index terms = real.front().second.size() - histogram_length - 1;
+  Eigen::VectorXd spread = Eigen::VectorXd::Zero(std::max<Eigen::Index>(terms, 0));
+  if (terms > 0) {
+    Eigen::VectorXd mean = Eigen::VectorXd::Zero(terms);
+    for (const auto& r : real) mean += r.second.tail(terms);
+    mean /= static_cast<double>(real.size());
+    for (const auto& r : real) spread += (r.second.tail(terms) - mean).cwiseAbs2();
+    spread = (spread / static_cast<double>(real.size())).cwiseSqrt();
+  }
   std::mt19937 rng(seed);
   std::uniform_int_distribution<size_t> pick(0, real.size() - 1);
   std::uniform_real_distribution<double> mix(0, 0.3);
@@ -202,11 +213,20 @@ void addSynthetic(const std::string& db, int count, unsigned seed, const std::st
     for (int b = 0; b < 10000 && done < count; ++b, ++done) {
       const double t = mix(rng);
       const Eigen::VectorXd& a = real[pick(rng)].second;
-      const Eigen::VectorXd m = (1 - t) * a + t * real[pick(rng)].second;
-      // The partitions are mixed and noised; the spectrum channel's entries after them (a
-      // count, then the terms) are the first shape's, as they are.
-      Eigen::VectorXd v = a;
+      const Eigen::VectorXd& a2 = real[pick(rng)].second;
+      const Eigen::VectorXd m = (1 - t) * a + t * a2;
+      // The partitions are mixed and noised multiplicatively; the spectrum terms are mixed
+      // over the terms both parents have, each noised by a tenth of its spread over the real
+      // shapes (the terms past the count stay zero).
+      Eigen::VectorXd v = Eigen::VectorXd::Zero(a.size());
       for (int j = 0; j < histogram_length; ++j) v[j] = std::max(0.0, m[j] * (1 + noise(rng)));
+      if (terms > 0) {
+        const Eigen::Index count = static_cast<Eigen::Index>(std::clamp(
+            std::min(a[histogram_length], a2[histogram_length]), 0.0, static_cast<double>(terms)));
+        v[histogram_length] = static_cast<double>(count);
+        for (Eigen::Index i = 0; i < count; ++i)
+          v[histogram_length + 1 + i] = m[histogram_length + 1 + i] + spread[i] * noise(rng);
+      }
       // Every histogram (a partition's words of one descriptor channel) keeps the
       // mixture's mass, so normalisation and channel weights stay those of real shapes.
       for (int start = 0; start < histogram_length;) {

@@ -90,7 +90,7 @@ add_library(shape_store store/store.cpp)
 target_link_libraries(shape_store PUBLIC shape_retrieval PRIVATE SQLite::SQLite3)
 shape_warnings(shape_store)
 
-add_library(shape_index index/index.cpp index/flann_index.cpp)
+add_library(shape_index index/index.cpp index/flann_index.cpp index/spectrum_probe.cpp)
 target_link_libraries(shape_index PUBLIC shape_bof PRIVATE flann::flann_cpp)
 shape_warnings(shape_index)
 # FLANN's headers trip -Wall/-Wpedantic under g++ 12; they are private to one file.

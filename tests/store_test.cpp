@@ -11,6 +11,7 @@
 
 #include "index/chi2_distance.h"
 #include "index/index.h"
+#include "index/spectrum_probe.h"
 #include "test_util.h"
 #include "util/error.h"
 
@@ -297,6 +298,94 @@ TEST(Index, Chi2ForFlannIsTheWholeSumBelowTheBoundAndAboveItWhenStopped) {
       EXPECT_LT(stopped, whole);
     }
   }
+}
+
+// A vector with the spectrum channel after `offset` numbers: the count, then the terms.
+Eigen::VectorXd spectrumVector(Eigen::Index offset, const std::vector<double>& terms) {
+  Eigen::VectorXd v = Eigen::VectorXd::Zero(offset + 1 + 20);
+  v[offset] = static_cast<double>(terms.size());
+  for (size_t i = 0; i < terms.size(); ++i) v[offset + 1 + static_cast<Eigen::Index>(i)] = terms[i];
+  return v;
+}
+
+TEST(SpectrumProbe, NearestByTheFirstTermsAcrossPutsReplacementsAndErasures) {
+  const Eigen::Index offset = 6;
+  SpectrumProbe probe(offset);
+  // Shape i's terms are all i/8, so its L1 distance to a query of all 2.5 is 2·|i - 20|
+  // (terms past 16 are not kept; eighths are exact in float, so ties are exact).
+  for (int i = 1; i <= 50; ++i)
+    probe.put(i, spectrumVector(offset, std::vector<double>(20, i / 8.0)));
+  EXPECT_EQ(probe.size(), 50u);
+  const Eigen::VectorXd q = spectrumVector(offset, std::vector<double>(20, 2.5));  // = 20
+  EXPECT_EQ(probe.nearest(q, 3, 0), (std::vector<int64_t>{20, 19, 21}));   // a tie goes by id
+  EXPECT_EQ(probe.nearest(q, 3, 20), (std::vector<int64_t>{19, 21, 18}));  // 20 left out
+  probe.erase(19);
+  probe.erase(19);                                                      // twice is harmless
+  probe.put(21, spectrumVector(offset, std::vector<double>(20, 6.0)));  // 21 moves to 56
+  EXPECT_EQ(probe.size(), 49u);
+  EXPECT_EQ(probe.nearest(q, 3, 0), (std::vector<int64_t>{20, 18, 22}));
+  // Terms past a shape's count are 0: a shape with 2 terms of 2.5 is at 14·2.5 = 35 from q,
+  // behind the 33 shapes at 2·|i - 20| < 35 (i = 3..37 but 19 and 21).
+  probe.put(99, spectrumVector(offset, {2.5, 2.5}));
+  const std::vector<int64_t> all = probe.nearest(q, 100, 0);
+  ASSERT_EQ(all.size(), 50u);
+  EXPECT_EQ(all.back(), 50);  // at 60, past 21's 56
+  EXPECT_EQ(std::find(all.begin(), all.end(), 99) - all.begin(), 33);
+  // Erase everything but one, out of order: the slots that move keep their own terms.
+  for (int i = 50; i >= 1; --i)
+    if (i != 30) probe.erase(i);
+  probe.erase(99);
+  EXPECT_EQ(probe.nearest(q, 5, 0), (std::vector<int64_t>{30}));
+  EXPECT_TRUE(probe.nearest(q, 0, 0).empty());
+}
+
+TEST(Index, ApproximateSearchScoresTheShapesNearestByTheSpectrumChannel) {
+  // Clustered partitions with spectrum terms of spread 1, and one shape with the query's
+  // spectrum but the partitions of the shape farthest from the query: the spectrum channel
+  // makes it the exact nearest, though the trees (partitions only) would not propose it.
+  PyramidOptions p;
+  p.levels = 1;
+  p.combine = Combine::kSum;
+  p.distance = HistogramDistance::kChi2;
+  p.spectrum = 20;
+  const int words = 8;
+  const int length = vectorLength(words, p), offset = pyramidLength(words, p.levels);
+  auto data = clusteredPyramids(3000, words, 1, 9);
+  Pyramids with;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g(0, 1);
+  for (auto& [id, v] : data) {
+    Eigen::VectorXd w = Eigen::VectorXd::Zero(length);
+    w.head(offset) = v;
+    w[offset] = 20;
+    for (int i = 1; i <= 20; ++i) w[offset + i] = 5 + g(rng);
+    with.emplace_back(id, w);
+  }
+  const Eigen::VectorXd query = with[0].second;
+  // Shape 3001: the query's spectrum, the partitions of the farthest shape from the query.
+  Eigen::VectorXd twin = query;
+  double far = -1;
+  for (const auto& [id, v] : with) {
+    const double d = pyramidDistance(query, v, words, p) - spectrumPartDistance(query, v, words, p);
+    if (d > far) {
+      far = d;
+      twin.head(offset) = v.head(offset);
+    }
+  }
+  with.emplace_back(3001, twin);
+  IndexOptions o;
+  o.kind = IndexKind::kKMeans;
+  const auto index = buildIndex(with, words, p, o);
+  SearchParams params;
+  params.sorted = 5;
+  params.pool = 20;
+  params.exclude = with[0].first;
+  const std::vector<Candidate> got = index->search(query, params);
+  std::set<int64_t> scored;
+  for (const auto& c : got) scored.insert(c.id);
+  EXPECT_EQ(scored.count(3001), 1u);
+  EXPECT_EQ(got.front().id, 3001);
+  EXPECT_LE(got.size(), 40u);  // the trees' 20 and the probe's 20
 }
 
 // The n nearest of an index's ranking (its search re-ranks a pool of `pool` candidates).

@@ -48,9 +48,21 @@ Eigen::VectorXf indexVector(const Eigen::VectorXd& pyramid, int words, const Pyr
   return out;
 }
 
+PyramidIndex::PyramidIndex(int words, const PyramidOptions& pyramid)
+    : words_(words), pyramid_(pyramid) {
+  if (pyramid.spectrum > 0)
+    probe_ = std::make_unique<SpectrumProbe>(pyramidLength(words, pyramid.levels));
+}
+
+void PyramidIndex::keep(int64_t id, Eigen::VectorXd&& pyramid) {
+  if (probe_) probe_->put(id, pyramid);
+  pyramids_[id] = std::move(pyramid);
+}
+
 void PyramidIndex::add(int64_t id, const Eigen::VectorXd& pyramid) {
   remove(id);
   pyramids_[id] = pyramid;
+  if (probe_) probe_->put(id, pyramid);
   addPoints(id, pyramid);
 }
 
@@ -58,6 +70,7 @@ void PyramidIndex::remove(int64_t id) {
   auto it = pyramids_.find(id);
   if (it == pyramids_.end()) return;
   removePoints(id);
+  if (probe_) probe_->erase(id);
   pyramids_.erase(it);
 }
 
@@ -76,7 +89,16 @@ std::vector<Candidate> PyramidIndex::search(const Eigen::VectorXd& query,
     out.reserve(pyramids_.size());
     for (const auto& [id, v] : pyramids_) score(id, v);
   } else {
-    for (int64_t id : propose(query, params.pool))
+    if (query.size() != vectorLength(words_, pyramid_))
+      throw Error(ErrorCode::kInvalidArgument, "pyramid vectors do not match the options' layout");
+    std::vector<int64_t> ids = propose(query, params.pool);
+    if (probe_) {
+      const std::vector<int64_t> near = probe_->nearest(query, params.pool, params.exclude);
+      ids.insert(ids.end(), near.begin(), near.end());
+      std::sort(ids.begin(), ids.end());
+      ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+    }
+    for (int64_t id : ids)
       if (const Eigen::VectorXd* v = pyramid(id)) score(id, *v);
   }
   const size_t k = std::min<size_t>(static_cast<size_t>(std::max(params.sorted, 0)), out.size());

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "bof/pyramid.h"
+#include "index/spectrum_probe.h"
 
 namespace shape {
 
@@ -37,7 +38,7 @@ struct IndexOptions {
   int trees = 4;           // kd-tree forest size
   int branching = 32;      // k-means tree branching factor
   int iterations = 5;      // k-means iterations per tree node (build time vs. quality)
-  int checks = 1024;       // leaves FLANN visits per search (more = higher recall, slower)
+  int checks = 512;        // points FLANN visits per search (more = higher recall, slower)
   unsigned seed = 1;       // FLANN's random choices
 };
 
@@ -66,7 +67,7 @@ Eigen::VectorXf indexVector(const Eigen::VectorXd& pyramid, int words, const Pyr
 // distances, the approximate ones over the candidates their structure proposes.
 class PyramidIndex {
  public:
-  PyramidIndex(int words, const PyramidOptions& pyramid) : words_(words), pyramid_(pyramid) {}
+  PyramidIndex(int words, const PyramidOptions& pyramid);
   virtual ~PyramidIndex() = default;
   virtual IndexKind kind() const = 0;
   const char* name() const { return indexKindName(kind()); }
@@ -86,8 +87,9 @@ class PyramidIndex {
   // left out; the nearest params.sorted first, in order (ties by id), the rest after them in
   // no particular order. An exact search (the exact kind, params.exact, or no more shapes than
   // params.pool) scores every shape; an approximate kind scores the params.pool shapes its
-  // structure proposes. Throws Error(kInvalidArgument) for a query that does not fit the
-  // layout.
+  // structure proposes and, with a spectrum channel, the params.pool nearest by that channel
+  // (index/spectrum_probe.h). Throws Error(kInvalidArgument) for a query that does not fit
+  // the layout.
   std::vector<Candidate> search(const Eigen::VectorXd& query, const SearchParams& params) const;
 
   // Writes the index structure atomically to `path` with a header naming `tag` (the
@@ -109,12 +111,14 @@ class PyramidIndex {
   virtual void addPoints(int64_t id, const Eigen::VectorXd& pyramid) = 0;
   virtual void removePoints(int64_t id) = 0;
   // Stores a pyramid without touching the structure (a build fills both at once).
-  void keep(int64_t id, Eigen::VectorXd&& pyramid) { pyramids_[id] = std::move(pyramid); }
+  void keep(int64_t id, Eigen::VectorXd&& pyramid);
 
  private:
   int words_;
   PyramidOptions pyramid_;
   std::map<int64_t, Eigen::VectorXd> pyramids_;
+  // With a spectrum channel: the shapes an approximate search also scores exactly.
+  std::unique_ptr<SpectrumProbe> probe_;
 };
 
 using Pyramids = std::vector<std::pair<int64_t, Eigen::VectorXd>>;
