@@ -116,7 +116,8 @@ void addServerFlags(CLI::App& app, ServerFlags& f) {
                  "With --index auto: brute force below this many shapes")
       ->default_val(options.index.exact_below)
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--checks", options.index.checks, "FLANN leaves visited per search")
+  app.add_option("--checks", options.index.checks,
+                 "Points the index trees visit per search (more: higher recall, slower)")
       ->default_val(options.index.checks)
       ->check(CLI::Range(1, 1000000));
   app.add_option("--candidates", options.candidates, "Index candidates re-ranked exactly")
