@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numeric>
 
+#include "bof/chi2_sum.h"
 #include "bof/spectrum_channel.h"
 #include "util/enum_names.h"
 #include "util/error.h"
@@ -55,33 +56,6 @@ Eigen::VectorXd buildPyramid(const Eigen::MatrixXd& codes, const Eigen::VectorXd
   return out;
 }
 
-namespace {
-
-// Σ (a-b)²/(a+b) over the entries with a+b > 0, summed in kLanes interleaved partial sums:
-// one running sum would chain every addition to the one before (the compiler may not reorder
-// floating-point additions), which made this the service's slowest loop; independent lanes
-// become one vector register.
-double chi2(const double* a, const double* b, Eigen::Index n) {
-  constexpr int kLanes = 8;
-  double lane[kLanes] = {};
-  Eigen::Index i = 0;
-  for (; i + kLanes <= n; i += kLanes)
-    for (int j = 0; j < kLanes; ++j) {
-      const double s = a[i + j] + b[i + j], d = a[i + j] - b[i + j];
-      lane[j] += s > 0 ? d * d / s : 0.0;
-    }
-  double tail = 0;
-  for (; i < n; ++i) {
-    const double s = a[i] + b[i], d = a[i] - b[i];
-    tail += s > 0 ? d * d / s : 0.0;
-  }
-  double total = tail;
-  for (double v : lane) total += v;
-  return total;
-}
-
-}  // namespace
-
 double vectorDistance(const Eigen::Ref<const Eigen::VectorXd>& a,
                       const Eigen::Ref<const Eigen::VectorXd>& b, HistogramDistance metric) {
   if (a.size() != b.size())
@@ -92,7 +66,7 @@ double vectorDistance(const Eigen::Ref<const Eigen::VectorXd>& a,
     case HistogramDistance::kL2:
       return (a - b).norm();
     case HistogramDistance::kChi2:
-      return chi2(a.data(), b.data(), a.size());
+      return chi2Sum<8>(a.data(), b.data(), static_cast<size_t>(a.size()), 0.0);
   }
   return 0;
 }

@@ -61,8 +61,7 @@ void PyramidIndex::keep(int64_t id, Eigen::VectorXd&& pyramid) {
 
 void PyramidIndex::add(int64_t id, const Eigen::VectorXd& pyramid) {
   remove(id);
-  pyramids_[id] = pyramid;
-  if (probe_) probe_->put(id, pyramid);
+  keep(id, Eigen::VectorXd(pyramid));
   addPoints(id, pyramid);
 }
 
