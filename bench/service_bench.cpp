@@ -12,7 +12,7 @@
 //      a clean close.
 // Usage: shape-bench-service DATASET [--jobs 2] [--total 100000] [--queries 1000]
 //        [--mesh-queries 200] [--index auto|kdtree|kmeans] [--checks N] [--candidates N]
-//        [--expand M] [--diffuse N] [--descriptor D] [--restart [--deletes 1000]
+//        [--expand M] [--diffuse N] [--local-scale N] [--descriptor D] [--restart [--deletes 1000]
 //        [--inserts 1000] [--keep-db PATH]]
 #include <grpcpp/grpcpp.h>
 #include <signal.h>
@@ -398,7 +398,7 @@ int main(int argc, char** argv) {
   if (argc < 2 || std::string(argv[1]) == "--help") {
     std::cerr << "usage: shape-bench-service DATASET [--jobs 2] [--total 100000] [--queries 1000]"
                  " [--mesh-queries 200] [--index auto|kdtree|kmeans] [--checks N] [--candidates N] "
-                 "[--expand M] [--diffuse N]\n"
+                 "[--expand M] [--diffuse N] [--local-scale N]\n"
                  "       [--descriptor sgws|sgws+sihks|...] [--vocab WORDS]\n"
                  "       [--restart [--deletes 1000] [--inserts 1000] [--keep-db PATH]]\n";
     return 2;
@@ -451,6 +451,8 @@ int main(int argc, char** argv) {
       options.pipeline.query_expansion = std::stoi(v);
     else if (f == "--diffuse")
       options.pipeline.diffusion.neighbours = std::stoi(v);
+    else if (f == "--local-scale")
+      options.pipeline.local_scale = std::stoi(v);
     else if (f == "--descriptor")
       shape::setDescriptorChannels(options.pipeline, v);
     else if (f == "--vocab")
@@ -460,7 +462,7 @@ int main(int argc, char** argv) {
       return 2;
     }
     if (f == "--index" || f == "--checks" || f == "--candidates" || f == "--expand" ||
-        f == "--descriptor" || f == "--vocab") {
+        f == "--descriptor" || f == "--vocab" || f == "--local-scale") {
       forward.push_back(f);
       forward.push_back(v);
     }

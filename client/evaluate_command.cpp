@@ -147,6 +147,12 @@ ClientCommand addEvaluateCommand(CLI::App& app) {
                 "Point signature: sgws, hks, wks, sihks or fsg, or several joined by + "
                 "(late fusion: one vocabulary each, histograms side by side)")
       ->default_val(a->descriptor);
+  c->add_option("--local-scale", o.local_scale,
+                "Local scaling: read each histogram distance in units of the two shapes' "
+                "distances to their N-th nearest (0 = off; through --server the server's "
+                "--local-scale applies)")
+      ->default_val(o.local_scale)
+      ->check(CLI::Range(0, 1000));
   c->add_option("--expand", o.query_expansion,
                 "Query expansion: also average the distances of each query's N nearest "
                 "(0 = plain distances; through --server the server's --expand applies)")

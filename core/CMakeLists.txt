@@ -64,6 +64,7 @@ add_library(shape_retrieval
   retrieval/training.cpp
   retrieval/query_expansion.cpp
   retrieval/diffusion.cpp
+  retrieval/local_scale.cpp
   retrieval/evaluate_dataset.cpp)
 target_link_libraries(shape_retrieval PUBLIC shape_descriptors shape_bof shape_fsg PRIVATE OpenMP::OpenMP_CXX)
 shape_warnings(shape_retrieval)

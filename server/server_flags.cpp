@@ -138,6 +138,11 @@ void addServerFlags(CLI::App& app, ServerFlags& f) {
                  "mean edge lengths of the mesh (0 = off)")
       ->default_val(options.pipeline.edges_per_wavelength)
       ->check(CLI::Range(0.0, 100.0));
+  app.add_option("--local-scale", options.pipeline.local_scale,
+                 "Local scaling: read each histogram distance in units of the two shapes' "
+                 "distances to their N-th nearest stored shape (0 = off)")
+      ->default_val(options.pipeline.local_scale)
+      ->check(CLI::Range(0, 1000));
   app.add_option("--expand", options.pipeline.query_expansion,
                  "Query expansion: also average the distances of the query's N nearest (0 = off)")
       ->default_val(options.pipeline.query_expansion)

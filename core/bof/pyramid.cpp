@@ -113,6 +113,12 @@ std::vector<double> levelDistances(const Eigen::VectorXd& a, const Eigen::Vector
 
 double pyramidDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
                        const PyramidOptions& options) {
+  const PyramidParts parts = pyramidParts(a, b, words, options);
+  return parts.histograms + parts.spectrum;
+}
+
+PyramidParts pyramidParts(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+                          const PyramidOptions& options) {
   checkLayout(a, b, words, options);
   const int L = options.levels;
   double d = 0;
@@ -131,11 +137,13 @@ double pyramidDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int w
         break;
     }
   }
+  PyramidParts parts;
+  parts.histograms = d;
   if (options.spectrum > 0) {
     const Eigen::Index tail = pyramidLength(words, L);
-    d += spectrumDistance(a.tail(a.size() - tail), b.tail(b.size() - tail));
+    parts.spectrum = spectrumDistance(a.tail(a.size() - tail), b.tail(b.size() - tail));
   }
-  return d;
+  return parts;
 }
 
 double spectrumPartDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,

@@ -57,6 +57,14 @@ double spectrumPartDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, 
 double pyramidDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
                        const PyramidOptions& options);
 
+// pyramidDistance in its two parts, in one pass: it is histograms + spectrum.
+struct PyramidParts {
+  double histograms = 0;  // the combined level distances
+  double spectrum = 0;    // spectrumPartDistance()
+};
+PyramidParts pyramidParts(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+                          const PyramidOptions& options);
+
 // N by N distances between pyramid vectors (symmetric, zero diagonal), rows in parallel.
 // Throws Error(kInvalidArgument) when a vector does not fit the layout, Error(kCancelled) once
 // `cancel` fires (checked per row).

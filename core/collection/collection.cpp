@@ -4,9 +4,11 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <set>
+#include <unordered_set>
 
 #include "bof/pyramid.h"
 #include "retrieval/diffusion.h"
@@ -88,7 +90,10 @@ void Collection::reloadState(bool try_index_file) {
       makeState(std::move(active), std::move(pyramids), store_->catalog(), try_index_file);
   const bool loaded = state.loaded_from_file;
   const int64_t unsaved = state.unsaved;
+  const int64_t vocabulary_id = state.active ? state.active->id : 0;
+  const auto computed = std::move(state.computed);
   installState(std::move(state));
+  saveNeighboursQuietly(vocabulary_id, computed);
   if (!loaded) saveIndexQuietly();
   unsaved_changes_ = loaded ? unsaved : 0;
 }
@@ -128,6 +133,42 @@ Collection::State Collection::makeState(std::optional<VocabularyRecord> active, 
     state.index = buildIndex(std::move(pyramids), words, pyr, options_.index);
     state.opened = "built";
   }
+  // Local scaling: every shape's nearest others, read from the store where a valid list is
+  // kept, else computed by a search of the new index.
+  const int k = options_.pipeline.local_scale;
+  state.scales = NeighbourScales(k);
+  if (active && k > 0) {
+    const auto& held = state.index->pyramids();
+    const size_t want =
+        std::min<size_t>(static_cast<size_t>(k), held.empty() ? 0 : held.size() - 1);
+    std::set<int64_t> kept;
+    if (active->id > 0)
+      for (auto& [id, list] : store_->histogramNeighbours(active->id)) {
+        if (!held.count(id) || list.size() < want) continue;
+        const bool valid = std::all_of(list.begin(), list.end(), [&, id = id](const auto& e) {
+          return e.first != id && held.count(e.first) && std::isfinite(e.second) && e.second >= 0;
+        });
+        if (!valid) continue;
+        state.scales.set(id, std::move(list));
+        kept.insert(id);
+      }
+    std::vector<int64_t> missing;
+    for (const auto& entry : held)
+      if (!kept.count(entry.first)) missing.push_back(entry.first);
+    std::vector<Neighbours> lists(missing.size());
+    ParallelErrors errors;
+#pragma omp parallel for schedule(dynamic, 16)
+    for (size_t i = 0; i < missing.size(); ++i)
+      errors.run([&] {
+        lists[i] = state.scales.nearestOf(
+            missing[i], histogramDistances(*state.index, held.at(missing[i]), missing[i]));
+      });
+    errors.rethrow();
+    for (size_t i = 0; i < missing.size(); ++i) {
+      state.scales.set(missing[i], std::move(lists[i]));
+      state.computed.emplace_back(missing[i], state.scales.list(missing[i]));
+    }
+  }
   state.seconds = watch.lap();
   if (try_index_file)
     std::cerr << "index '" << index_path_ << "': " << state.opened << "; " << state.index->name()
@@ -141,6 +182,7 @@ void Collection::installState(State&& state) noexcept {
   active_ = std::move(state.active);
   entries_.swap(state.entries);
   index_.swap(state.index);
+  std::swap(scales_, state.scales);
   index_opened_ = std::move(state.opened);
   index_open_seconds_ = state.seconds;
 }  // the old index goes with `state`, outside the lock
@@ -177,6 +219,44 @@ void Collection::saveIndexQuietly() {
     std::cerr << "warning: could not save the index file (the next start rebuilds it): " << e.what()
               << "\n";
   }
+}
+
+Neighbours Collection::histogramDistances(const PyramidIndex& index, const Eigen::VectorXd& pyramid,
+                                          int64_t exclude) const {
+  SearchParams params;
+  const int k = std::max(options_.pipeline.local_scale, 1);
+  params.sorted = k;
+  params.pool = std::max(options_.candidates, 10 * k);
+  params.exclude = exclude;
+  const std::vector<Candidate> scored = index.search(pyramid, params);
+  Neighbours out;
+  out.reserve(scored.size());
+  for (const Candidate& c : scored) {
+    const double s =
+        spectrumPartDistance(pyramid, *c.pyramid, index.words(), index.pyramidOptions());
+    out.emplace_back(c.id, std::max(0.0, c.distance - s));
+  }
+  return out;
+}
+
+void Collection::saveNeighboursQuietly(int64_t vocabulary_id,
+                                       const std::vector<std::pair<int64_t, Neighbours>>& lists) {
+  if (vocabulary_id <= 0 || lists.empty()) return;
+  try {
+    store_->setHistogramNeighbours(vocabulary_id, lists);
+  } catch (const std::exception& e) {
+    std::cerr << "warning: could not store the shapes' nearest others (the next start computes "
+                 "them again): "
+              << e.what() << "\n";
+  }
+}
+
+std::vector<std::pair<int64_t, Neighbours>> Collection::listsOf(
+    const std::vector<int64_t>& ids) const {
+  std::vector<std::pair<int64_t, Neighbours>> out;
+  out.reserve(ids.size());
+  for (int64_t id : ids) out.emplace_back(id, scales_.list(id));
+  return out;
 }
 
 void Collection::saveIndex() {
@@ -283,11 +363,21 @@ IngestResult Collection::ingest(const IngestInput& in, const Cancellation& cance
     // The shape is committed: should the in-memory update fail (out of memory), the served
     // state is reloaded from the database so that the two agree.
     try {
+      // Its distances to the others, for its own nearest others and theirs (local scaling):
+      // searched before the exclusive lock, so queries go on meanwhile.
+      Neighbours scored;
+      if (scales_.k() > 0) {
+        std::shared_lock<std::shared_mutex> state(state_);
+        scored = histogramDistances(*index_, histogram, out.id);
+      }
+      std::vector<std::pair<int64_t, Neighbours>> lists;
       {
         std::unique_lock<std::shared_mutex> state(state_);
         entries_[out.id] = {rec.name, rec.label};
         index_->add(out.id, histogram);
+        if (scales_.k() > 0) lists = listsOf(scales_.insert(out.id, scored));
       }
+      saveNeighboursQuietly(active->id, lists);
       indexChanged();
     } catch (const std::exception& e) {
       std::cerr << "warning: shape " << out.id << " is stored but the index update failed ("
@@ -320,28 +410,112 @@ QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int 
   params.exclude = exclude;
   params.exact = exact;
   std::vector<Candidate> scored = index_->search(query, params);
+  // Local scaling (retrieval/local_scale.h): the histogram part of every distance in units of
+  // the two shapes' scales. A stored query has its own; a new one's is its k-th nearest among
+  // the scored shapes (all of them below exact_below, as the evaluation's row).
+  const bool scaled = scales_.k() > 0;
+  const double mean_scale = scales_.mean();
+  std::vector<const Eigen::VectorXd*> pyramid;
+  std::vector<double> scale;
+  if (scaled) {
+    // Each candidate's histogram and spectrum parts, then its scaled distance.
+    std::vector<double> h, s;
+    auto addParts = [&](const Candidate& c) {
+      pyramid.push_back(c.pyramid);
+      scale.push_back(scales_.scale(c.id));
+      s.push_back(spectrumPartDistance(query, *c.pyramid, words, p));
+      h.push_back(std::max(0.0, c.distance - s.back()));
+    };
+    for (const Candidate& c : scored) addParts(c);
+    double own = exclude ? scales_.scale(exclude) : 0;
+    if (!exclude) {
+      std::vector<double> all = h;
+      own = kthSmallest(all, scales_.k());
+    }
+    std::vector<double> d(scored.size());
+    for (size_t x = 0; x < scored.size(); ++x)
+      d[x] = locallyScaled(h[x], s[x], own, scale[x], mean_scale);
+    auto nearer = [&](size_t a, size_t b) {
+      return d[a] < d[b] || (d[a] == d[b] && scored[a].id < scored[b].id);
+    };
+    if (static_cast<int64_t>(scored.size()) + (exclude ? 1 : 0) < index_->size()) {
+      // An approximate search proposes by the plain distance, which misses shapes that their
+      // scales bring nearer. Best first on the collection's neighbour graph: the stored
+      // nearest others of the k nearest candidates by the scaled distance are scored too,
+      // until those k have all been expanded (at most 4 rounds).
+      std::unordered_set<int64_t> seen;
+      for (const Candidate& c : scored) seen.insert(c.id);
+      std::vector<char> expanded(scored.size(), 0);
+      std::vector<size_t> order;
+      for (int round = 0; round < 4; ++round) {
+        order.resize(scored.size());
+        for (size_t x = 0; x < order.size(); ++x) order[x] = x;
+        const size_t top = std::min(order.size(), static_cast<size_t>(scales_.k()));
+        std::partial_sort(order.begin(), order.begin() + static_cast<long>(top), order.end(),
+                          nearer);
+        bool grew = false;
+        for (size_t r = 0; r < top; ++r) {
+          const size_t x = order[r];
+          if (expanded[x]) continue;
+          expanded[x] = 1;
+          for (const auto& [id, unused] : scales_.list(scored[x].id)) {
+            if (id == exclude || !seen.insert(id).second) continue;
+            const Eigen::VectorXd* v = index_->pyramid(id);
+            if (!v) continue;
+            scored.push_back({id, pyramidDistance(query, *v, words, p), v});
+            addParts(scored.back());
+            d.push_back(locallyScaled(h.back(), s.back(), own, scale.back(), mean_scale));
+            expanded.push_back(0);
+            grew = true;
+          }
+        }
+        if (!grew) break;
+      }
+    }
+    // The nearest first (query expansion reads them there), ties by id.
+    std::vector<size_t> order(scored.size());
+    for (size_t x = 0; x < order.size(); ++x) order[x] = x;
+    const size_t first = std::min(order.size(), static_cast<size_t>(params.sorted));
+    std::partial_sort(order.begin(), order.begin() + static_cast<long>(first), order.end(), nearer);
+    std::vector<Candidate> sorted(scored.size());
+    std::vector<const Eigen::VectorXd*> sorted_pyramid(scored.size());
+    std::vector<double> sorted_scale(scored.size());
+    for (size_t r = 0; r < order.size(); ++r) {
+      sorted[r] = scored[order[r]];
+      sorted[r].distance = d[order[r]];
+      sorted_pyramid[r] = pyramid[order[r]];
+      sorted_scale[r] = scale[order[r]];
+    }
+    scored.swap(sorted);
+    pyramid.swap(sorted_pyramid);
+    scale.swap(sorted_scale);
+  } else {
+    for (const Candidate& c : scored) pyramid.push_back(c.pyramid);
+  }
   out.candidates = static_cast<int>(scored.size());
-  std::vector<const Eigen::VectorXd*> pyramid(scored.size());
-  for (size_t x = 0; x < scored.size(); ++x) pyramid[x] = scored[x].pyramid;
+  auto between = [&](int a, int b) {
+    if (!scaled) return pyramidDistance(*pyramid[a], *pyramid[b], words, p);
+    // H as everywhere else: the pyramid distance less the spectrum part (one pass for both).
+    const PyramidParts ab = pyramidParts(*pyramid[a], *pyramid[b], words, p);
+    return locallyScaled(std::max(0.0, (ab.histograms + ab.spectrum) - ab.spectrum), ab.spectrum,
+                         scale[a], scale[b], mean_scale);
+  };
   // Query expansion over the same candidates: with an approximate index it re-ranks the
   // query's own candidates only.
   const size_t near = std::min(static_cast<size_t>(m), scored.size());
   if (near > 0) {
     std::vector<double> d(scored.size());
     for (size_t x = 0; x < scored.size(); ++x) d[x] = scored[x].distance;
-    const std::vector<double> e = expandScores(d, static_cast<int>(near), [&](int i, int x) {
-      return pyramidDistance(*pyramid[i], *pyramid[x], words, p);
-    });
+    const std::vector<double> e =
+        expandScores(d, static_cast<int>(near), [&](int i, int x) { return between(i, x); });
     for (size_t x = 0; x < scored.size(); ++x) scored[x].distance = e[x];
   }
-  // Diffusion over the nearest candidates: the query's (expanded) distances, the plain
-  // distances between candidates, as the evaluation's matrix path does.
+  // Diffusion over the nearest candidates: the query's (expanded) distances, the (locally
+  // scaled) distances between candidates, as the evaluation's matrix path does.
   if (diffused > 0 && scored.size() > 1) {
     std::vector<double> d(scored.size());
     for (size_t x = 0; x < scored.size(); ++x) d[x] = scored[x].distance;
-    const std::vector<double> s = diffuseScores(d, diffusion, [&](int a, int b) {
-      return pyramidDistance(*pyramid[a], *pyramid[b], words, p);
-    });
+    const std::vector<double> s = diffuseScores(d, diffusion, between);
     for (size_t x = 0; x < scored.size(); ++x) scored[x].distance = s[x];
   }
   // The nearest shapes keep their own pyramids for the per-level distances.
@@ -441,13 +615,32 @@ void Collection::remove(int64_t id) {
   std::lock_guard<std::mutex> lock(write_);
   store_->deleteShape(id);
   bool indexed = false;
+  std::vector<int64_t> affected;  // the shapes that had it among their nearest others
   {
     std::unique_lock<std::shared_mutex> state(state_);
     indexed = entries_.erase(id) > 0;
     if (index_) index_->remove(id);
+    affected = scales_.erase(id);
   }
   if (indexed) {
     try {
+      if (!affected.empty()) {
+        std::vector<std::pair<int64_t, Neighbours>> lists;
+        {
+          std::shared_lock<std::shared_mutex> state(state_);
+          for (int64_t a : affected)
+            if (const Eigen::VectorXd* v = index_->pyramid(a))
+              lists.emplace_back(a, scales_.nearestOf(a, histogramDistances(*index_, *v, a)));
+        }
+        {
+          std::unique_lock<std::shared_mutex> state(state_);
+          for (auto& [a, list] : lists) scales_.set(a, list);
+          std::vector<int64_t> ids;
+          for (const auto& entry : lists) ids.push_back(entry.first);
+          lists = listsOf(ids);
+        }
+        saveNeighboursQuietly(active_ ? active_->id : 0, lists);
+      }
       indexChanged();
     } catch (const std::exception& e) {  // deleted and out of the index: only the upkeep failed
       std::cerr << "warning: after deleting shape " << id << ": " << e.what() << "\n";
@@ -547,7 +740,9 @@ VocabularyRecord Collection::train(const TrainParams& params, const Cancellation
               << e.what() << ")\n";
   }
   state.active = stored;
+  const auto computed = std::move(state.computed);
   installState(std::move(state));
+  saveNeighboursQuietly(rec.id, computed);
   saveIndexQuietly();
   lap("index");
   return stored;
@@ -590,6 +785,7 @@ CollectionEvaluation Collection::evaluate(const Cancellation& cancel) {
     throw Error(ErrorCode::kNotTrained,
                 "no vocabulary is trained yet: call TrainVocabulary (shape-client train) first");
   std::vector<Eigen::VectorXd> pyramids;
+  std::vector<int64_t> ids;
   std::vector<int> labels;
   std::vector<std::string> classes;
   std::map<std::string, int> class_index;
@@ -601,6 +797,7 @@ CollectionEvaluation Collection::evaluate(const Cancellation& cancel) {
       classes.push_back(e.label);
     }
     pyramids.push_back(*index_->pyramid(id));
+    ids.push_back(id);
     labels.push_back(it->second);
   }
   if (pyramids.size() < 2)
@@ -617,8 +814,17 @@ CollectionEvaluation Collection::evaluate(const Cancellation& cancel) {
                     "; evaluate a labelled subset in a collection of its own");
   cancel.check("the evaluation");
   CollectionEvaluation out;
-  const Eigen::MatrixXd plain =
+  Eigen::MatrixXd plain =
       distanceMatrix(pyramids, active_->vocabulary.size(), active_->pyramid, cancel);
+  if (scales_.k() > 0) {
+    // As queries rank: each shape's scale from the whole collection, not only the labelled.
+    const Eigen::MatrixXd S =
+        spectrumPartMatrix(pyramids, active_->vocabulary.size(), active_->pyramid, cancel);
+    Eigen::VectorXd scales(plain.rows());
+    for (Eigen::Index i = 0; i < scales.size(); ++i) scales[i] = scales_.scale(ids[i]);
+    plain = locallyScaledMatrix((plain - S).cwiseMax(0.0), S, scales, scales_.mean());
+  }
+  cancel.check("the evaluation");
   const Eigen::MatrixXd D =
       diffuseQueries(expandQueries(plain, options_.pipeline.query_expansion, cancel), plain,
                      options_.pipeline.diffusion, cancel);

@@ -23,6 +23,7 @@
 #include "fsg/fsg_apps.h"
 #include "index/index.h"
 #include "retrieval/features.h"
+#include "retrieval/local_scale.h"
 #include "retrieval/measures.h"
 #include "retrieval/options.h"
 #include "store/store.h"
@@ -171,6 +172,8 @@ class Collection {
     std::optional<VocabularyRecord> active;
     std::map<int64_t, Entry> entries;
     std::unique_ptr<PyramidIndex> index;
+    NeighbourScales scales;  // every indexed shape's nearest others (local scaling)
+    std::vector<std::pair<int64_t, Neighbours>> computed;  // the lists not read from the store
     bool loaded_from_file = false;
     std::string opened;  // CollectionStats::index_opened
     double seconds = 0;
@@ -199,6 +202,16 @@ class Collection {
   // Removes index temporary files left by a killed process.
   void removeStaleTemporaries() const;
   QueryResult rank(const Eigen::VectorXd& query, int64_t exclude, int top_k, bool exact) const;
+  // (id, histogram distance) of the shapes a search for `pyramid` scores in `index`, `exclude`
+  // left out: exact below the index's exact_below, else the index's candidates.
+  Neighbours histogramDistances(const PyramidIndex& index, const Eigen::VectorXd& pyramid,
+                                int64_t exclude) const;
+  // Stores lists under the active vocabulary; a failure is only logged (they are recomputed
+  // on the next start).
+  void saveNeighboursQuietly(int64_t vocabulary_id,
+                             const std::vector<std::pair<int64_t, Neighbours>>& lists);
+  // The lists of `ids` from `scales_` (caller holds a lock on state_).
+  std::vector<std::pair<int64_t, Neighbours>> listsOf(const std::vector<int64_t>& ids) const;
   void checkWritable() const;
   // The limits of client meshes (--max-mesh-mb, --max-vertices).
   ShapeLimits limits() const;
@@ -211,6 +224,7 @@ class Collection {
   std::optional<VocabularyRecord> active_;
   std::map<int64_t, Entry> entries_;     // every shape with a histogram under active_
   std::unique_ptr<PyramidIndex> index_;  // their pyramids
+  NeighbourScales scales_;               // their nearest others (local scaling)
   std::string index_opened_;
   double index_open_seconds_ = 0;
   std::atomic<int64_t> unsaved_changes_{0};  // inserts and deletes since the index file

@@ -7,6 +7,7 @@
 #include "bof/pyramid.h"
 #include "retrieval/diffusion.h"
 #include "retrieval/features.h"
+#include "retrieval/local_scale.h"
 #include "retrieval/query_expansion.h"
 #include "retrieval/training.h"
 #include "util/error.h"
@@ -114,9 +115,12 @@ EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions&
   res.seconds["histograms"] = watch.lap();
   if (progress) progress("histograms", N, N);
 
-  const Eigen::MatrixXd plain =
-      distanceMatrix(pyramids, res.vocabulary.size(), options.pyramid, cancel);
-  res.distances = diffuseQueries(expandQueries(plain, options.query_expansion, cancel), plain,
+  // The pyramid distances, locally scaled (retrieval/local_scale.h), then re-ranked.
+  const Eigen::MatrixXd scaled = locallyScaledDistances(
+      pyramids, res.vocabulary.size(), options.pyramid,
+      distanceMatrix(pyramids, res.vocabulary.size(), options.pyramid, cancel), options.local_scale,
+      cancel);
+  res.distances = diffuseQueries(expandQueries(scaled, options.query_expansion, cancel), scaled,
                                  options.diffusion, cancel);
   res.seconds["distances"] = watch.lap();
   cancel.check("the evaluation");

@@ -39,8 +39,8 @@ std::string describeOptions(const RetrievalOptions& o) {
 
 std::string describeAllOptions(const RetrievalOptions& o) {
   std::ostringstream s;
-  s << describeOptions(o) << " query_expansion=" << o.query_expansion
-    << " diffusion=" << o.diffusion.neighbours;
+  s << describeOptions(o) << " local_scale=" << o.local_scale
+    << " query_expansion=" << o.query_expansion << " diffusion=" << o.diffusion.neighbours;
   if (o.diffusion.neighbours > 0)
     s << " diffusion_alpha=" << o.diffusion.alpha << " diffusion_pool=" << o.diffusion.pool;
   return s.str();

@@ -40,6 +40,10 @@ struct RetrievalOptions {
   // Diffusion re-ranking of the (expanded) distances over the query's 100 nearest, 10
   // neighbours per node, α = 0.5 (retrieval/diffusion.h). A query-time option too.
   DiffusionOptions diffusion{10, 0.5, 100};
+  // Local scaling of the histogram distances before any re-ranking: each shape's σ is its
+  // histogram distance to its local_scale-th nearest other shape (retrieval/local_scale.h);
+  // 0 = off. Not in the paper (docs/design.md "Local scaling"). A query-time option too.
+  int local_scale = 20;
   // Cap on k as a fraction of a shape's vertex count (0 = no cap): on coarse meshes the
   // upper spectrum is discretisation, not shape. By Weyl's law (λ_l ≈ 4πl/A) 12 % keeps the
   // eigenpairs whose wavelength 2π/√λ spans at least 4.8 edges of a mesh of equilateral

@@ -90,6 +90,11 @@ ALTER TABLE vocabularies ADD COLUMN channels TEXT NOT NULL DEFAULT '';
 ALTER TABLE vocabularies ADD COLUMN spectrum INTEGER NOT NULL DEFAULT 0;
 ALTER TABLE vocabularies ADD COLUMN spectrum_weight REAL NOT NULL DEFAULT 1;
 )sql",
+    // 4 -> 5: each histogram's nearest others under its vocabulary (local scaling; NULL:
+    // not computed yet).
+    R"sql(
+ALTER TABLE histograms ADD COLUMN neighbours BLOB;
+)sql",
 };
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == Store::kSchemaVersion);
 
@@ -701,6 +706,48 @@ std::vector<std::pair<int64_t, Eigen::VectorXd>> Store::histograms(int64_t vocab
   std::vector<std::pair<int64_t, Eigen::VectorXd>> out;
   while (st.step()) out.emplace_back(st.i64(0), st.vector(1));
   return out;
+}
+
+std::vector<std::pair<int64_t, Neighbours>> Store::histogramNeighbours(int64_t vocabulary_id) {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  Statement st(impl_->db,
+               "SELECT shape_id, neighbours FROM histograms WHERE vocabulary_id = ? AND "
+               "neighbours IS NOT NULL ORDER BY shape_id");
+  st.bind(1, vocabulary_id);
+  std::vector<std::pair<int64_t, Neighbours>> out;
+  constexpr size_t kPair = sizeof(int64_t) + sizeof(double);
+  while (st.step()) {
+    const std::string b = st.bytes(1);
+    if (b.size() % kPair != 0) continue;  // not this code's: recomputed by the caller
+    Neighbours list(b.size() / kPair);
+    for (size_t i = 0; i < list.size(); ++i) {
+      std::memcpy(&list[i].first, b.data() + i * kPair, sizeof(int64_t));
+      std::memcpy(&list[i].second, b.data() + i * kPair + sizeof(int64_t), sizeof(double));
+    }
+    out.emplace_back(st.i64(0), std::move(list));
+  }
+  return out;
+}
+
+void Store::setHistogramNeighbours(int64_t vocabulary_id,
+                                   const std::vector<std::pair<int64_t, Neighbours>>& lists) {
+  if (lists.empty()) return;
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  impl_->transaction([&] {
+    Statement up(impl_->db,
+                 "UPDATE histograms SET neighbours = ? WHERE shape_id = ? AND vocabulary_id = ?");
+    std::string b;
+    for (const auto& [id, list] : lists) {
+      b.resize(list.size() * (sizeof(int64_t) + sizeof(double)));
+      for (size_t i = 0; i < list.size(); ++i) {
+        char* at = b.data() + i * (sizeof(int64_t) + sizeof(double));
+        std::memcpy(at, &list[i].first, sizeof(int64_t));
+        std::memcpy(at + sizeof(int64_t), &list[i].second, sizeof(double));
+      }
+      up.reset();
+      up.blob(1, b).bind(2, id).bind(3, vocabulary_id).run();
+    }
+  });
 }
 
 std::vector<ShapeRecord> Store::catalog() {

@@ -6,7 +6,8 @@
 //   descriptors   per shape: the #V by d point signature the pipeline options describe
 //   vocabularies  versioned; words, s, descriptor channels and every option that made them;
 //                 at most one active
-//   histograms    per (shape, vocabulary): the ISPM vector
+//   histograms    per (shape, vocabulary): the ISPM vector and the shape's nearest others
+//                 by histogram distance (local scaling, retrieval/local_scale.h)
 //   meta          key/value: the pipeline options of the database, a change counter, the
 //                 database's random identity (store_id)
 //
@@ -27,6 +28,7 @@
 #include "bof/pyramid.h"
 #include "bof/vocabulary.h"
 #include "retrieval/features.h"
+#include "retrieval/local_scale.h"
 #include "util/hash.h"
 
 namespace shape {
@@ -66,7 +68,7 @@ struct VocabularyRecord {
 
 class Store {
  public:
-  static constexpr int kSchemaVersion = 4;
+  static constexpr int kSchemaVersion = 5;
 
   // Opens or creates the database and migrates it to kSchemaVersion. Throws Error(kIo) when
   // it cannot be opened, is not a database, or has a newer schema than this build knows.
@@ -123,6 +125,14 @@ class Store {
   int countVocabularies();
   // (shape id, histogram) under the vocabulary, by increasing shape id.
   std::vector<std::pair<int64_t, Eigen::VectorXd>> histograms(int64_t vocabulary_id);
+  // The stored nearest-others lists under the vocabulary (shapes without one are left out),
+  // by increasing shape id.
+  std::vector<std::pair<int64_t, Neighbours>> histogramNeighbours(int64_t vocabulary_id);
+  // Replaces the lists of these shapes' histograms under the vocabulary, in one transaction
+  // (a shape without a histogram there is skipped). Not a change of the collection: the
+  // change counter stays.
+  void setHistogramNeighbours(int64_t vocabulary_id,
+                              const std::vector<std::pair<int64_t, Neighbours>>& lists);
   // For the catalog: id, name, label and content hash of every shape, by increasing id.
   std::vector<ShapeRecord> catalog();
 

@@ -1,0 +1,170 @@
+#include "retrieval/local_scale.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace shape {
+namespace {
+
+constexpr double kSmallestScale = 1e-12;
+
+}  // namespace
+
+double kthSmallest(std::vector<double>& values, int k) {
+  if (values.empty()) return 0;
+  const size_t at = std::min(values.size(), static_cast<size_t>(std::max(k, 1))) - 1;
+  std::nth_element(values.begin(), values.begin() + static_cast<long>(at), values.end());
+  return values[at];
+}
+
+double locallyScaled(double histograms, double spectrum, double scale_a, double scale_b,
+                     double mean_scale) {
+  // A shape with no scale (or whose k-th nearest is an exact copy) counts at the mean scale.
+  const double a = std::max(scale_a > 0 ? scale_a : mean_scale, kSmallestScale);
+  const double b = std::max(scale_b > 0 ? scale_b : mean_scale, kSmallestScale);
+  return std::max(histograms, 0.0) * mean_scale / std::sqrt(a * b) + spectrum;
+}
+
+double meanScale(const Eigen::VectorXd& scales) {
+  double sum = 0;
+  int n = 0;
+  for (double s : scales)
+    if (s > 0) sum += s, ++n;
+  return n > 0 ? sum / n : 1.0;
+}
+
+Eigen::VectorXd localScales(const Eigen::MatrixXd& H, int k) {
+  const Eigen::Index N = H.rows();
+  Eigen::VectorXd scales(N);
+  std::vector<double> row;
+  for (Eigen::Index i = 0; i < N; ++i) {
+    row.clear();
+    for (Eigen::Index j = 0; j < N; ++j)
+      if (j != i) row.push_back(H(i, j));
+    scales[i] = kthSmallest(row, k);
+  }
+  return scales;
+}
+
+Eigen::MatrixXd locallyScaledMatrix(const Eigen::MatrixXd& H, const Eigen::MatrixXd& S, int k,
+                                    const Cancellation& cancel) {
+  if (k <= 0) return H + S;
+  const Eigen::VectorXd scales = localScales(H, k);
+  cancel.check("the local scaling");
+  return locallyScaledMatrix(H, S, scales, meanScale(scales));
+}
+
+Eigen::MatrixXd locallyScaledMatrix(const Eigen::MatrixXd& H, const Eigen::MatrixXd& S,
+                                    const Eigen::VectorXd& scales, double mean_scale) {
+  const Eigen::Index N = H.rows();
+  Eigen::MatrixXd D(N, N);
+  for (Eigen::Index i = 0; i < N; ++i)
+    for (Eigen::Index j = 0; j < N; ++j)
+      D(i, j) = i == j ? 0 : locallyScaled(H(i, j), S(i, j), scales[i], scales[j], mean_scale);
+  return D;
+}
+
+Eigen::MatrixXd locallyScaledDistances(const std::vector<Eigen::VectorXd>& pyramids, int words,
+                                       const PyramidOptions& options, const Eigen::MatrixXd& plain,
+                                       int k, const Cancellation& cancel) {
+  if (k <= 0) return plain;
+  const Eigen::MatrixXd S = spectrumPartMatrix(pyramids, words, options, cancel);
+  return locallyScaledMatrix((plain - S).cwiseMax(0.0), S, k, cancel);
+}
+
+Eigen::MatrixXd spectrumPartMatrix(const std::vector<Eigen::VectorXd>& pyramids, int words,
+                                   const PyramidOptions& options, const Cancellation& cancel) {
+  const Eigen::Index N = static_cast<Eigen::Index>(pyramids.size());
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(N, N);
+  if (options.spectrum > 0)
+    for (Eigen::Index i = 0; i < N; ++i) {
+      cancel.check("the local scaling");
+      for (Eigen::Index j = i + 1; j < N; ++j)
+        S(i, j) = S(j, i) = spectrumPartDistance(pyramids[i], pyramids[j], words, options);
+    }
+  return S;
+}
+
+namespace {
+
+bool nearer(const std::pair<int64_t, double>& a, const std::pair<int64_t, double>& b) {
+  return a.second < b.second || (a.second == b.second && a.first < b.first);
+}
+
+const Neighbours kNone;
+
+}  // namespace
+
+double NeighbourScales::scale(int64_t id) const {
+  auto it = lists_.find(id);
+  return it == lists_.end() || it->second.empty() ? 0 : it->second.back().second;
+}
+
+const Neighbours& NeighbourScales::list(int64_t id) const {
+  auto it = lists_.find(id);
+  return it == lists_.end() ? kNone : it->second;
+}
+
+void NeighbourScales::account(double scale, int sign) {
+  if (scale > 0) sum_ += sign * scale, count_ += sign;
+  if (count_ == 0) sum_ = 0;  // no drift once empty
+}
+
+Neighbours NeighbourScales::nearestOf(int64_t id, const Neighbours& scored) const {
+  Neighbours out;
+  out.reserve(scored.size());
+  for (const auto& e : scored)
+    if (e.first != id) out.push_back(e);
+  const size_t keep = std::min(out.size(), static_cast<size_t>(std::max(k_, 0)));
+  std::partial_sort(out.begin(), out.begin() + static_cast<long>(keep), out.end(), nearer);
+  out.resize(keep);
+  return out;
+}
+
+void NeighbourScales::set(int64_t id, Neighbours list) {
+  list = nearestOf(id, list);
+  account(scale(id), -1);
+  Neighbours& slot = lists_[id];
+  slot = std::move(list);
+  account(scale(id), +1);
+}
+
+std::vector<int64_t> NeighbourScales::insert(int64_t id, const Neighbours& scored) {
+  std::vector<int64_t> changed{id};
+  set(id, scored);
+  for (const auto& [other, d] : scored) {
+    if (other == id) continue;
+    auto it = lists_.find(other);
+    if (it == lists_.end()) continue;
+    Neighbours& l = it->second;
+    const std::pair<int64_t, double> entry{id, d};
+    if (static_cast<int>(l.size()) >= k_ && (l.empty() || !nearer(entry, l.back()))) continue;
+    account(scale(other), -1);
+    l.insert(std::upper_bound(l.begin(), l.end(), entry, nearer), entry);
+    if (static_cast<int>(l.size()) > k_) l.pop_back();
+    account(scale(other), +1);
+    changed.push_back(other);
+  }
+  return changed;
+}
+
+std::vector<int64_t> NeighbourScales::erase(int64_t id) {
+  auto it = lists_.find(id);
+  if (it != lists_.end()) {
+    account(scale(id), -1);
+    lists_.erase(it);
+  }
+  std::vector<int64_t> affected;
+  for (auto& [other, l] : lists_) {
+    auto at = std::find_if(l.begin(), l.end(), [id](const auto& e) { return e.first == id; });
+    if (at == l.end()) continue;
+    account(scale(other), -1);
+    l.erase(at);
+    account(scale(other), +1);
+    affected.push_back(other);
+  }
+  std::sort(affected.begin(), affected.end());
+  return affected;
+}
+
+}  // namespace shape

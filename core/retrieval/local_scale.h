@@ -1,0 +1,103 @@
+// Local scaling of the histogram distances (a contextual dissimilarity measure: Jégou, Harzallah
+// and Schmid 2007, "A contextual dissimilarity measure for accurate and efficient image
+// search"; the same σ as Zelnik-Manor and Perona's self-tuning affinities). Not in the paper
+// (docs/design.md "Local scaling").
+//
+// Some classes sit in dense parts of the histogram space and others in sparse ones, so a fixed
+// distance says "near" at different values for different shapes: a shape whose histograms are
+// far from everything (a sparse class, a mesh with a defect) draws no neighbours of its own
+// class in time, and a dense class's members crowd other queries' lists. Each shape x gets a
+// local scale σ_x, the histogram distance to its k-th nearest other shape in the collection,
+// and the histogram part of a distance is read in those units:
+//
+//   d'(a, b) = H(a, b) · σ̄ / √(σ_a σ_b) + S(a, b)
+//
+// with H the histogram part of the pyramid distance, S the spectrum channel's part (left as it
+// is: it compares whole spectra, not a collection's density) and σ̄ the mean σ, which keeps the
+// histogram part's overall size and so the channels' balance. The ranking (and the diffusion
+// after it) uses d'. The evaluation and the service compute σ and d' through these functions.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include "bof/pyramid.h"
+#include "util/cancel.h"
+
+namespace shape {
+
+// The k-th smallest of `values` (k ≥ 1; the largest when there are fewer than k), or 0 for
+// none. `values` is reordered.
+double kthSmallest(std::vector<double>& values, int k);
+
+// σ_a / σ_b given, the scaled distance. A σ of 0 (no scale known, or a k-th nearest that is an
+// exact copy) is read as the mean scale, and every σ is at least 1e-12.
+double locallyScaled(double histograms, double spectrum, double scale_a, double scale_b,
+                     double mean_scale);
+
+// The mean of the positive scales (1 when there is none).
+double meanScale(const Eigen::VectorXd& scales);
+
+// Each row's σ: the k-th smallest H(i, j) over j ≠ i.
+Eigen::VectorXd localScales(const Eigen::MatrixXd& H, int k);
+
+// d' of every pair from the all-pairs histogram part H and spectrum part S (both symmetric,
+// zero diagonal); k = 0 returns H + S. Throws Error(kCancelled) once `cancel` fires.
+Eigen::MatrixXd locallyScaledMatrix(const Eigen::MatrixXd& H, const Eigen::MatrixXd& S, int k,
+                                    const Cancellation& cancel = {});
+
+// d' of every pair from H and S with given scales (one per row) and mean scale.
+Eigen::MatrixXd locallyScaledMatrix(const Eigen::MatrixXd& H, const Eigen::MatrixXd& S,
+                                    const Eigen::VectorXd& scales, double mean_scale);
+
+// locallyScaledMatrix of a collection's pyramids whose plain distanceMatrix() is `plain`: S
+// from their spectrum channel, H = plain − S. k = 0 returns `plain`.
+Eigen::MatrixXd locallyScaledDistances(const std::vector<Eigen::VectorXd>& pyramids, int words,
+                                       const PyramidOptions& options, const Eigen::MatrixXd& plain,
+                                       int k, const Cancellation& cancel = {});
+
+// The spectrum channel's part of every pair's distance (zero without the channel).
+Eigen::MatrixXd spectrumPartMatrix(const std::vector<Eigen::VectorXd>& pyramids, int words,
+                                   const PyramidOptions& options, const Cancellation& cancel = {});
+
+// A shape's nearest others by histogram distance: (id, distance), nearest first (ties by id).
+using Neighbours = std::vector<std::pair<int64_t, double>>;
+
+// The service's local scales: every stored shape's k nearest others, kept up to date as
+// shapes come and go, so that σ_x (the k-th distance, or the largest one while the collection
+// has no more than k others) is what localScales() gives over the same collection, as long as
+// each new shape's list comes from an exact search (approximate searches may miss a neighbour).
+class NeighbourScales {
+ public:
+  explicit NeighbourScales(int k = 0) : k_(k) {}
+  int k() const { return k_; }
+  size_t size() const { return lists_.size(); }
+  bool has(int64_t id) const { return lists_.count(id) > 0; }
+  // σ of a shape; 0 when it has no list (or an empty one).
+  double scale(int64_t id) const;
+  // The mean σ over the shapes with σ > 0 (1 when there is none).
+  double mean() const { return count_ > 0 ? sum_ / count_ : 1.0; }
+  const Neighbours& list(int64_t id) const;
+  // The k nearest of `scored` (distances to `id`'s others; `id` itself is skipped).
+  Neighbours nearestOf(int64_t id, const Neighbours& scored) const;
+  // Sets a shape's list (sorted and cut to k here).
+  void set(int64_t id, Neighbours list);
+  // A new shape and its distances to (some of) the others: its own list from them, and every
+  // other whose k nearest it joins. Returns the ids whose lists changed, `id` first.
+  std::vector<int64_t> insert(int64_t id, const Neighbours& scored);
+  // Forgets a shape. Returns the others whose lists held it, in increasing id: their lists lost
+  // an entry and should be recomputed (set()) by the caller.
+  std::vector<int64_t> erase(int64_t id);
+
+ private:
+  void account(double scale, int sign);
+  int k_;
+  std::unordered_map<int64_t, Neighbours> lists_;
+  double sum_ = 0;
+  int64_t count_ = 0;
+};
+
+}  // namespace shape

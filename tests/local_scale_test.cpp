@@ -1,0 +1,201 @@
+// Local scaling (retrieval/local_scale.h): the scaled distance, the scales of a matrix, the
+// service's incrementally kept nearest-others lists against a fresh computation, and the
+// collection's lists across ingests, deletes and a restart.
+#include "retrieval/local_scale.h"
+
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "collection/collection.h"
+#include "mesh/primitives.h"
+#include "test_util.h"
+
+namespace shape {
+namespace {
+
+namespace fs = std::filesystem;
+
+TEST(LocalScale, ScaledDistanceIsTheHistogramPartInBothScalesUnitsPlusTheSpectrum) {
+  EXPECT_DOUBLE_EQ(locallyScaled(2.0, 0.5, 1.0, 4.0, 3.0), 2.0 * 3.0 / 2.0 + 0.5);
+  // A missing scale counts as the mean; a negative histogram part (rounding) as 0.
+  EXPECT_DOUBLE_EQ(locallyScaled(2.0, 0.0, 0.0, 4.0, 4.0), 2.0);
+  EXPECT_DOUBLE_EQ(locallyScaled(-1e-15, 0.25, 1.0, 1.0, 1.0), 0.25);
+  std::vector<double> v{5, 1, 4, 2, 3};
+  EXPECT_EQ(kthSmallest(v, 2), 2);
+  EXPECT_EQ(kthSmallest(v, 9), 5);  // fewer than k: the largest
+  std::vector<double> none;
+  EXPECT_EQ(kthSmallest(none, 3), 0);
+  Eigen::VectorXd scales(3);
+  scales << 2, 0, 4;
+  EXPECT_DOUBLE_EQ(meanScale(scales), 3);
+}
+
+// Points on a line: a dense class A and a sparse class B. B's query at 1.5 is nearer A's edge
+// (1.2) than its own class (1.5), but in units of each shape's distance to its 2nd nearest,
+// B's member at 3.0 comes first.
+TEST(LocalScale, ADenseClassNoLongerCrowdsTheNearestOfASparseOnesMember) {
+  const std::vector<double> x{0.0, 0.1, 0.2, 0.3, 1.5, 3.0, 4.5};
+  const int N = static_cast<int>(x.size());
+  Eigen::MatrixXd H(N, N), S = Eigen::MatrixXd::Zero(N, N);
+  for (int i = 0; i < N; ++i)
+    for (int j = 0; j < N; ++j) H(i, j) = std::abs(x[i] - x[j]);
+  const Eigen::VectorXd scales = localScales(H, 2);
+  EXPECT_NEAR(scales[4], 1.3, 1e-12);  // 1.5: 2nd nearest is 0.2
+  EXPECT_NEAR(scales[3], 0.2, 1e-12);  // 0.3: 2nd nearest is 0.1
+  EXPECT_NEAR(scales[5], 1.5, 1e-12);
+  auto nearest = [&](const Eigen::MatrixXd& D, int q) {
+    int best = -1;
+    for (int j = 0; j < N; ++j)
+      if (j != q && (best < 0 || D(q, j) < D(q, best))) best = j;
+    return best;
+  };
+  EXPECT_EQ(nearest(H + S, 4), 3);
+  const Eigen::MatrixXd D = locallyScaledMatrix(H, S, 2);
+  EXPECT_EQ(nearest(D, 4), 5);
+  EXPECT_NEAR(D(4, 5), 1.5 * meanScale(scales) / std::sqrt(1.3 * 1.5), 1e-12);
+  EXPECT_TRUE(locallyScaledMatrix(H, S, 0).isApprox(H + S));
+}
+
+// Shapes arrive one by one (each with its exact distances to those present) and some leave;
+// after every step each shape's scale and the mean are those of localScales() over the
+// shapes present.
+TEST(NeighbourScales, InsertsAndErasuresKeepTheScalesOfAFreshComputation) {
+  const int N = 40, k = 5;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<Eigen::Vector3d> p(N);
+  for (auto& v : p) v = Eigen::Vector3d(u(rng), u(rng), 3 * u(rng) * u(rng));
+  auto dist = [&](int a, int b) { return (p[a] - p[b]).norm(); };
+  std::vector<int> present;
+  NeighbourScales scales(k);
+  auto check = [&](const std::string& when) {
+    const int n = static_cast<int>(present.size());
+    Eigen::MatrixXd H(n, n);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) H(i, j) = dist(present[i], present[j]);
+    const Eigen::VectorXd fresh = localScales(H, k);
+    for (int i = 0; i < n; ++i)
+      ASSERT_NEAR(scales.scale(present[i]), fresh[i], 1e-12) << when << ", shape " << present[i];
+    if (n > 1) ASSERT_NEAR(scales.mean(), meanScale(fresh), 1e-12) << when;
+  };
+  auto scoredFor = [&](int id) {
+    Neighbours scored;
+    for (int other : present)
+      if (other != id) scored.emplace_back(other, dist(id, other));
+    return scored;
+  };
+  for (int i = 0; i < N; ++i) {
+    const std::vector<int64_t> changed = scales.insert(i, scoredFor(i));
+    ASSERT_EQ(changed.front(), i);
+    present.push_back(i);
+    check("after inserting " + std::to_string(i));
+  }
+  for (int gone : {3, 17, 18, 0, 39, 25}) {
+    present.erase(std::find(present.begin(), present.end(), gone));
+    for (int64_t a : scales.erase(gone)) scales.set(a, scoredFor(static_cast<int>(a)));
+    EXPECT_FALSE(scales.has(gone));
+    check("after erasing " + std::to_string(gone));
+  }
+}
+
+int countNullLists(const std::string& db) {
+  sqlite3* h = nullptr;
+  EXPECT_EQ(sqlite3_open(db.c_str(), &h), SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  sqlite3_prepare_v2(h, "SELECT COUNT(*) FROM histograms WHERE neighbours IS NULL", -1, &st,
+                     nullptr);
+  int n = -1;
+  if (sqlite3_step(st) == SQLITE_ROW) n = sqlite3_column_int(st, 0);
+  sqlite3_finalize(st);
+  sqlite3_close(h);
+  return n;
+}
+
+void clearLists(const std::string& db) {
+  sqlite3* h = nullptr;
+  ASSERT_EQ(sqlite3_open(db.c_str(), &h), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(h, "UPDATE histograms SET neighbours = NULL", nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  sqlite3_close(h);
+}
+
+std::vector<std::pair<int64_t, double>> ranking(Collection& c, int64_t id) {
+  std::vector<std::pair<int64_t, double>> out;
+  for (const QueryMatch& m : c.queryById(id, 12).matches) out.emplace_back(m.id, m.distance);
+  return out;
+}
+
+// Shapes ingested after training and shapes deleted update the stored lists so that every
+// query ranks as in a collection whose lists are all computed afresh; a restart reads the
+// lists back instead of computing them.
+TEST(Collection, LocalScalesAfterIngestsAndDeletesEqualAFreshComputation) {
+  const fs::path dir = fs::temp_directory_path() / ("local-scale-test-" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string db = (dir / "a.db").string(), fresh = (dir / "fresh.db").string();
+  CollectionOptions options;
+  options.pipeline.local_scale = 4;
+  options.pipeline.vocabulary.size = 8;
+  options.pipeline.vocabulary.restarts = 1;
+  std::vector<int64_t> ids;
+  auto ingest = [&](Collection& c, int i) {
+    IngestInput in;
+    in.name = "torus-" + std::to_string(i) + ".off";
+    in.bytes = test::offBytes(torus(1.0, 0.25 + 0.02 * (i % 7), 10 + i % 5, 6 + i % 3));
+    ids.push_back(c.ingest(in).id);
+  };
+  std::vector<std::vector<std::pair<int64_t, double>>> before;
+  {
+    Collection c(db, options);
+    for (int i = 0; i < 12; ++i) ingest(c, i);
+    c.train({});
+    for (int i = 12; i < 20; ++i) ingest(c, i);
+    c.remove(ids[2]);
+    c.remove(ids[13]);
+    ids.erase(ids.begin() + 13);
+    ids.erase(ids.begin() + 2);
+    for (int64_t id : ids) before.push_back(ranking(c, id));
+  }
+  EXPECT_EQ(countNullLists(db), 0);
+  for (const char* suffix : {"", "-wal", "-shm"})
+    if (fs::exists(db + suffix)) fs::copy_file(db + suffix, fresh + suffix);
+  clearLists(fresh);
+  {
+    Collection restarted(db, options);
+    Collection recomputed(fresh, options);
+    EXPECT_EQ(countNullLists(fresh), 0);  // computed and stored at open
+    for (size_t i = 0; i < ids.size(); ++i) {
+      const auto a = ranking(restarted, ids[i]), b = ranking(recomputed, ids[i]);
+      ASSERT_EQ(a.size(), before[i].size());
+      ASSERT_EQ(b.size(), before[i].size());
+      for (size_t r = 0; r < a.size(); ++r) {
+        EXPECT_EQ(a[r].first, before[i][r].first) << "query " << ids[i] << " rank " << r;
+        EXPECT_EQ(b[r].first, before[i][r].first) << "query " << ids[i] << " rank " << r;
+        EXPECT_NEAR(b[r].second, before[i][r].second, 1e-9 * (1 + before[i][r].second));
+      }
+    }
+  }
+  // Local scaling changes the ranking of these tori (else the test above shows nothing).
+  CollectionOptions plain = options;
+  plain.pipeline.local_scale = 0;
+  bool differs = false;
+  {
+    Collection c(db, plain);
+    for (size_t i = 0; i < ids.size(); ++i) {
+      const auto a = ranking(c, ids[i]);
+      for (size_t r = 0; r < a.size() && r < before[i].size(); ++r)
+        differs = differs || a[r].first != before[i][r].first;
+    }
+  }
+  EXPECT_TRUE(differs);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace shape
