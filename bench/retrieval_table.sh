@@ -16,12 +16,12 @@ tosca="$(unpack tosca-hires)"
 columns=("$s11|" "$s07|--faces 2000" "$tosca|" "$tosca|--faces 2000")
 rows=(
   "defaults|"
-  "no re-ranking|--diffuse 0"
-  "the paper's method (SGWS + ISPM)|--descriptor sgws --spectrum 0 --diffuse 0"
-  "the Python baseline's setting|--descriptor sgws --levels 0 --coding hard --R 2 --spectrum 0 --diffuse 0"
+  "no re-ranking (no local scaling, no diffusion)|--local-scale 0 --diffuse 0"
+  "the paper's method (SGWS + ISPM)|--descriptor sgws --spectrum 0 --local-scale 0 --diffuse 0"
+  "the Python baseline's setting|--descriptor sgws --levels 0 --coding hard --R 2 --spectrum 0 --local-scale 0 --diffuse 0"
   "without the spectrum channel|--spectrum 0"
-  "the earlier defaults (no spectrum channel, diffusion pool 50)|--spectrum 0 --diffuse-pool 50"
-  "query expansion instead of diffusion, no spectrum channel|--spectrum 0 --diffuse 0 --expand 1"
+  "the earlier defaults (no spectrum channel, diffusion pool 50, 64 words)|--spectrum 0 --diffuse-pool 50 --vocab 64 --local-scale 0"
+  "query expansion instead of diffusion, no spectrum channel, no local scaling|--spectrum 0 --local-scale 0 --diffuse 0 --expand 1"
   "SGWS alone, with the spectrum channel and diffusion|--descriptor sgws"
   "spectrum channel over 40 eigenvalues|--spectrum 40"
   "diffusion over 50 nearest|--diffuse-pool 50"
@@ -29,6 +29,12 @@ rows=(
   "k from each mesh's edge lengths (wavelength of 5 edges) instead of 12 % of its vertices|--k-fraction 0 --edges-per-wavelength 5"
   "64 words per channel (the earlier default)|--vocab 64"
   "256 words per channel|--vocab 256"
+  "without local scaling (the earlier defaults)|--local-scale 0"
+  "local scaling by the 10th nearest|--local-scale 10"
+  "local scaling by the 40th nearest|--local-scale 40"
+  "no diffusion (local scaling only)|--diffuse 0"
+  "SGWS alone, without local scaling|--descriptor sgws --local-scale 0"
+  "SGWS alone at 256 words|--descriptor sgws --vocab 256"
 )
 # SHAPE_TABLE_ROWS="3 4" prints only those rows (1-based), e.g. to add rows to a table;
 # SHAPE_TABLE_COLUMNS="1 2 4" computes only those columns (the others print "—").
