@@ -155,21 +155,29 @@ double spectrumPartDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, 
 }
 
 Eigen::MatrixXd distanceMatrix(const std::vector<Eigen::VectorXd>& pyramids, int words,
-                               const PyramidOptions& options, const Cancellation& cancel) {
+                               const PyramidOptions& options, const Cancellation& cancel,
+                               Eigen::MatrixXd* spectrum_part) {
   const int N = static_cast<int>(pyramids.size());
   Eigen::MatrixXd D = Eigen::MatrixXd::Zero(N, N);
+  if (spectrum_part) spectrum_part->setZero(N, N);
   ParallelErrors errors;  // a vector that does not fit the layout, a cancellation
 #pragma omp parallel for schedule(dynamic, 8)
   for (int i = 0; i < N; ++i) {
     errors.run([&] {
       cancel.check("the distance matrix");
-      for (int j = i + 1; j < N; ++j)
-        D(i, j) = pyramidDistance(pyramids[i], pyramids[j], words, options);
+      for (int j = i + 1; j < N; ++j) {
+        const PyramidParts parts = pyramidParts(pyramids[i], pyramids[j], words, options);
+        D(i, j) = parts.histograms + parts.spectrum;
+        if (spectrum_part) (*spectrum_part)(i, j) = parts.spectrum;
+      }
     });
   }
   errors.rethrow();
   for (int i = 0; i < N; ++i)
-    for (int j = 0; j < i; ++j) D(i, j) = D(j, i);
+    for (int j = 0; j < i; ++j) {
+      D(i, j) = D(j, i);
+      if (spectrum_part) (*spectrum_part)(i, j) = (*spectrum_part)(j, i);
+    }
   return D;
 }
 

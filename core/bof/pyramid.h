@@ -65,11 +65,13 @@ struct PyramidParts {
 PyramidParts pyramidParts(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
                           const PyramidOptions& options);
 
-// N by N distances between pyramid vectors (symmetric, zero diagonal), rows in parallel.
+// N by N distances between pyramid vectors (symmetric, zero diagonal), rows in parallel; with
+// `spectrum_part`, also the spectrum channel's part of each (same pass).
 // Throws Error(kInvalidArgument) when a vector does not fit the layout, Error(kCancelled) once
 // `cancel` fires (checked per row).
 Eigen::MatrixXd distanceMatrix(const std::vector<Eigen::VectorXd>& pyramids, int words,
-                               const PyramidOptions& options, const Cancellation& cancel = {});
+                               const PyramidOptions& options, const Cancellation& cancel = {},
+                               Eigen::MatrixXd* spectrum_part = nullptr);
 
 // Distance between two vectors in the chosen metric (χ²: Σ (a-b)²/(a+b), zero terms skipped).
 double vectorDistance(const Eigen::Ref<const Eigen::VectorXd>& a,

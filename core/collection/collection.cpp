@@ -231,11 +231,7 @@ Neighbours Collection::histogramDistances(const PyramidIndex& index, const Eigen
   const std::vector<Candidate> scored = index.search(pyramid, params);
   Neighbours out;
   out.reserve(scored.size());
-  for (const Candidate& c : scored) {
-    const double s =
-        spectrumPartDistance(pyramid, *c.pyramid, index.words(), index.pyramidOptions());
-    out.emplace_back(c.id, std::max(0.0, c.distance - s));
-  }
+  for (const Candidate& c : scored) out.emplace_back(c.id, std::max(0.0, c.distance - c.spectrum));
   return out;
 }
 
@@ -423,8 +419,8 @@ QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int 
     auto addParts = [&](const Candidate& c) {
       pyramid.push_back(c.pyramid);
       scale.push_back(scales_.scale(c.id));
-      s.push_back(spectrumPartDistance(query, *c.pyramid, words, p));
-      h.push_back(std::max(0.0, c.distance - s.back()));
+      s.push_back(c.spectrum);
+      h.push_back(std::max(0.0, c.distance - c.spectrum));
     };
     for (const Candidate& c : scored) addParts(c);
     double own = exclude ? scales_.scale(exclude) : 0;
@@ -462,7 +458,8 @@ QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int 
             if (id == exclude || !seen.insert(id).second) continue;
             const Eigen::VectorXd* v = index_->pyramid(id);
             if (!v) continue;
-            scored.push_back({id, pyramidDistance(query, *v, words, p), v});
+            const PyramidParts qv = pyramidParts(query, *v, words, p);
+            scored.push_back({id, qv.histograms + qv.spectrum, v, qv.spectrum});
             addParts(scored.back());
             d.push_back(locallyScaled(h.back(), s.back(), own, scale.back(), mean_scale));
             expanded.push_back(0);
@@ -814,15 +811,14 @@ CollectionEvaluation Collection::evaluate(const Cancellation& cancel) {
                     "; evaluate a labelled subset in a collection of its own");
   cancel.check("the evaluation");
   CollectionEvaluation out;
+  Eigen::MatrixXd S;
   Eigen::MatrixXd plain =
-      distanceMatrix(pyramids, active_->vocabulary.size(), active_->pyramid, cancel);
+      distanceMatrix(pyramids, active_->vocabulary.size(), active_->pyramid, cancel, &S);
   if (scales_.k() > 0) {
     // As queries rank: each shape's scale from the whole collection, not only the labelled.
-    const Eigen::MatrixXd S =
-        spectrumPartMatrix(pyramids, active_->vocabulary.size(), active_->pyramid, cancel);
     Eigen::VectorXd scales(plain.rows());
     for (Eigen::Index i = 0; i < scales.size(); ++i) scales[i] = scales_.scale(ids[i]);
-    plain = locallyScaledMatrix((plain - S).cwiseMax(0.0), S, scales, scales_.mean());
+    plain = locallyScaledMatrix(histogramPart(plain, S), S, scales, scales_.mean());
   }
   cancel.check("the evaluation");
   const Eigen::MatrixXd D =

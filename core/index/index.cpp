@@ -82,7 +82,9 @@ std::vector<Candidate> PyramidIndex::search(const Eigen::VectorXd& query,
                                             const SearchParams& params) const {
   std::vector<Candidate> out;
   auto score = [&](int64_t id, const Eigen::VectorXd& v) {
-    if (id != params.exclude) out.push_back({id, pyramidDistance(query, v, words_, pyramid_), &v});
+    if (id == params.exclude) return;
+    const PyramidParts parts = pyramidParts(query, v, words_, pyramid_);
+    out.push_back({id, parts.histograms + parts.spectrum, &v, parts.spectrum});
   };
   if (params.exact || kind() == IndexKind::kExact || size() <= params.pool) {
     out.reserve(pyramids_.size());

@@ -49,6 +49,7 @@ struct Candidate {
   int64_t id;
   double distance;                 // the exact pyramid distance (SPEC §4)
   const Eigen::VectorXd* pyramid;  // the index's copy, valid until the index next changes
+  double spectrum = 0;             // the spectrum channel's part of `distance`
 };
 
 struct SearchParams {

@@ -116,10 +116,13 @@ EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions&
   if (progress) progress("histograms", N, N);
 
   // The pyramid distances, locally scaled (retrieval/local_scale.h), then re-ranked.
-  const Eigen::MatrixXd scaled = locallyScaledDistances(
-      pyramids, res.vocabulary.size(), options.pyramid,
-      distanceMatrix(pyramids, res.vocabulary.size(), options.pyramid, cancel), options.local_scale,
-      cancel);
+  Eigen::MatrixXd S;
+  const Eigen::MatrixXd plain =
+      distanceMatrix(pyramids, res.vocabulary.size(), options.pyramid, cancel, &S);
+  const Eigen::MatrixXd scaled =
+      options.local_scale > 0
+          ? locallyScaledMatrix(histogramPart(plain, S), S, options.local_scale, cancel)
+          : plain;
   res.distances = diffuseQueries(expandQueries(scaled, options.query_expansion, cancel), scaled,
                                  options.diffusion, cancel);
   res.seconds["distances"] = watch.lap();

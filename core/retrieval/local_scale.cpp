@@ -64,25 +64,8 @@ Eigen::MatrixXd locallyScaledMatrix(const Eigen::MatrixXd& H, const Eigen::Matri
   return D;
 }
 
-Eigen::MatrixXd locallyScaledDistances(const std::vector<Eigen::VectorXd>& pyramids, int words,
-                                       const PyramidOptions& options, const Eigen::MatrixXd& plain,
-                                       int k, const Cancellation& cancel) {
-  if (k <= 0) return plain;
-  const Eigen::MatrixXd S = spectrumPartMatrix(pyramids, words, options, cancel);
-  return locallyScaledMatrix((plain - S).cwiseMax(0.0), S, k, cancel);
-}
-
-Eigen::MatrixXd spectrumPartMatrix(const std::vector<Eigen::VectorXd>& pyramids, int words,
-                                   const PyramidOptions& options, const Cancellation& cancel) {
-  const Eigen::Index N = static_cast<Eigen::Index>(pyramids.size());
-  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(N, N);
-  if (options.spectrum > 0)
-    for (Eigen::Index i = 0; i < N; ++i) {
-      cancel.check("the local scaling");
-      for (Eigen::Index j = i + 1; j < N; ++j)
-        S(i, j) = S(j, i) = spectrumPartDistance(pyramids[i], pyramids[j], words, options);
-    }
-  return S;
+Eigen::MatrixXd histogramPart(const Eigen::MatrixXd& D, const Eigen::MatrixXd& S) {
+  return (D - S).cwiseMax(0.0);
 }
 
 namespace {

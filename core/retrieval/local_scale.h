@@ -24,7 +24,6 @@
 #include <utility>
 #include <vector>
 
-#include "bof/pyramid.h"
 #include "util/cancel.h"
 
 namespace shape {
@@ -53,15 +52,10 @@ Eigen::MatrixXd locallyScaledMatrix(const Eigen::MatrixXd& H, const Eigen::Matri
 Eigen::MatrixXd locallyScaledMatrix(const Eigen::MatrixXd& H, const Eigen::MatrixXd& S,
                                     const Eigen::VectorXd& scales, double mean_scale);
 
-// locallyScaledMatrix of a collection's pyramids whose plain distanceMatrix() is `plain`: S
-// from their spectrum channel, H = plain − S. k = 0 returns `plain`.
-Eigen::MatrixXd locallyScaledDistances(const std::vector<Eigen::VectorXd>& pyramids, int words,
-                                       const PyramidOptions& options, const Eigen::MatrixXd& plain,
-                                       int k, const Cancellation& cancel = {});
-
-// The spectrum channel's part of every pair's distance (zero without the channel).
-Eigen::MatrixXd spectrumPartMatrix(const std::vector<Eigen::VectorXd>& pyramids, int words,
-                                   const PyramidOptions& options, const Cancellation& cancel = {});
+// H from pyramid distances D and their spectrum parts S (distanceMatrix with spectrum_part):
+// D − S, at least 0. The service takes H the same way, a candidate's distance less its
+// spectrum part, so that both rank on the same numbers.
+Eigen::MatrixXd histogramPart(const Eigen::MatrixXd& D, const Eigen::MatrixXd& S);
 
 // A shape's nearest others by histogram distance: (id, distance), nearest first (ties by id).
 using Neighbours = std::vector<std::pair<int64_t, double>>;
@@ -74,7 +68,6 @@ class NeighbourScales {
  public:
   explicit NeighbourScales(int k = 0) : k_(k) {}
   int k() const { return k_; }
-  size_t size() const { return lists_.size(); }
   bool has(int64_t id) const { return lists_.count(id) > 0; }
   // σ of a shape; 0 when it has no list (or an empty one).
   double scale(int64_t id) const;
