@@ -23,9 +23,14 @@
 namespace {
 
 // Serves until one of `signals` arrives; the exit code.
-int serve(const shape::ServerFlags& f, const shape::ServiceOptions& service_options,
+int serve(shape::ServerFlags f, const shape::ServiceOptions& service_options,
           const sigset_t& signals) {
   std::cerr << "opening " << f.db << "\n";
+  const std::string adopted = shape::adoptStoredFeatures(f);
+  if (!adopted.empty())
+    std::cerr << "feature options of the database: " << adopted
+              << " (new shapes get them too; --descriptor, --k-fraction, "
+                 "--edges-per-wavelength or --faces would have to match them)\n";
   std::unique_ptr<shape::ExtractionClient> workers;
   shape::Collection collection(f.db, shape::primaryCollectionOptions(f, service_options, &workers));
   const auto stats = collection.stats();

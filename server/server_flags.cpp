@@ -124,20 +124,37 @@ void addServerFlags(CLI::App& app, ServerFlags& f) {
       ->default_val(options.candidates)
       ->check(CLI::Range(1, 1000000));
   f.descriptor = descriptorChannelsName(options.pipeline);
-  app.add_option("--descriptor", f.descriptor,
-                 "Point signatures of a new database (sgws, hks, wks, sihks, or several joined "
-                 "by +); an existing one must be opened with the ones it was made with")
-      ->default_val(f.descriptor);
-  app.add_option("--k-fraction", options.pipeline.k_fraction,
-                 "Eigenpairs of a new database: at most this fraction of each mesh's vertices "
-                 "(0 = no cap); an existing one must be opened with the value it was made with")
-      ->default_val(options.pipeline.k_fraction)
-      ->check(CLI::Range(0.0, 1.0));
-  app.add_option("--edges-per-wavelength", options.pipeline.edges_per_wavelength,
-                 "Eigenpairs of a new database: only those whose wavelength spans at least S "
-                 "mean edge lengths of the mesh (0 = off)")
-      ->default_val(options.pipeline.edges_per_wavelength)
-      ->check(CLI::Range(0.0, 100.0));
+  // Feature options: a new database gets them; an existing one is opened with those it was
+  // made with when none of these is given, and refuses a server given others.
+  CLI::Option* feature_flags[] = {
+      app.add_option("--descriptor", f.descriptor,
+                     "Point signatures of a new database (sgws, hks, wks, sihks, or several "
+                     "joined by +)")
+          ->default_val(f.descriptor),
+      app.add_option("--k-fraction", options.pipeline.k_fraction,
+                     "Eigenpairs of a new database: at most this fraction of each mesh's "
+                     "vertices (0 = no cap)")
+          ->default_val(options.pipeline.k_fraction)
+          ->check(CLI::Range(0.0, 1.0)),
+      app.add_option("--edges-per-wavelength", options.pipeline.edges_per_wavelength,
+                     "Eigenpairs of a new database: only those whose wavelength spans at least S "
+                     "mean edge lengths of the mesh (0 = off)")
+          ->default_val(options.pipeline.edges_per_wavelength)
+          ->check(CLI::Range(0.0, 100.0)),
+      app.add_option("--faces", options.pipeline.prepare.target_faces,
+                     "Meshes of a new database (ingests and queries by mesh) are decimated to at "
+                     "most N faces first, keeping their topology (0 = as sent)")
+          ->default_val(options.pipeline.prepare.target_faces)
+          ->check(CLI::Range(0, 100000000)),
+  };
+  app.parse_complete_callback([&f, feature_flags] {
+    f.feature_flags_given = false;
+    for (const CLI::Option* o : feature_flags) f.feature_flags_given |= o->count() > 0;
+  });
+  app.footer(
+      "An existing database is opened with the feature options it was made with (--descriptor, "
+      "--k-fraction, --edges-per-wavelength, --faces) unless one of them is given; then they "
+      "must all match it.");
   app.add_option("--local-scale", options.pipeline.local_scale,
                  "Local scaling: read each histogram distance in units of the two shapes' "
                  "distances to their N-th nearest stored shape (0 = off)")
@@ -290,6 +307,19 @@ int resolveServerFlags(ServerFlags& f, ServiceOptions* service) {
     if (!f.workers.empty()) service->remote_ingests = f.worker_calls;
   }
   return 0;
+}
+
+std::string adoptStoredFeatures(ServerFlags& f) {
+  if (f.feature_flags_given || f.db.empty()) return "";
+  const std::string stored = Collection::storedFeatures(f.db);
+  if (stored.empty() || stored == describeFeatureOptions(f.options.pipeline)) return "";
+  try {
+    f.options.pipeline = withFeatureOptions(f.options.pipeline, stored);
+  } catch (const Error&) {
+    return "";  // the collection refuses it, naming both descriptions
+  }
+  f.descriptor = descriptorChannelsName(f.options.pipeline);
+  return stored;
 }
 
 }  // namespace shape

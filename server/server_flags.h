@@ -26,6 +26,9 @@ struct ServerFlags {
       heavy_calls = static_cast<int>(std::max(1u, std::thread::hardware_concurrency())),
       heavy_queue = -1, max_call_seconds = 3600;
   CollectionOptions options;  // --max-vertices, --exact-below, ... land here directly
+  // Whether --descriptor, --k-fraction, --edges-per-wavelength or --faces was given: if not,
+  // an existing database's own feature options are used (adoptStoredFeatures).
+  bool feature_flags_given = false;
   // The optional HTTP/JSON surface and web page (http_gateway.h); "" = off.
   std::string http, http_port_file;
   // Extraction workers (server/extraction_client.h, extraction_service.h).
@@ -43,6 +46,11 @@ void addServerFlags(CLI::App& app, ServerFlags& flags);
 // flag combination that cannot serve. Throws Error for an unreadable token file or a bad
 // --descriptor.
 int resolveServerFlags(ServerFlags& flags, ServiceOptions* service);
+
+// When no feature flag was given and the database at --db exists with other feature options
+// than the flags' defaults, takes those (when they read back exactly) and returns them; else
+// "" and the options stay as they are (a mismatch is then refused when the database opens).
+std::string adoptStoredFeatures(ServerFlags& flags);
 
 // A file the server is given (the token, TLS key and certificate); Error(kNotFound) naming
 // it as `what` when it cannot be read.

@@ -349,6 +349,7 @@ TEST(SpectrumChannel, CalibrationGivesItTheMeanDistanceOfOneDescriptorChannel) {
   // One level of partitions: no φ_2 flips, whose minimum over both channels at once is not
   // the sum of each channel's own.
   o.pyramid.levels = 0;
+  setDescriptorChannels(o, "sgws+sihks");
   const std::vector<int> dims = channelDimensions(o);
   ASSERT_EQ(dims.size(), 2u);
   const int S = 7;
@@ -441,17 +442,60 @@ TEST(EigenpairRule, KeepsWhatTheMeshResolvesAndGrowsWithResolutionAsWeylSays) {
   EXPECT_EQ(kept[2], o.eigen.k);      // 2,562 vertices resolve more than the cap
 }
 
-// The wavelength rule is off by default, so the default description is the one every
-// database made so far stores; the rule, when on, is part of it.
+// The wavelength rule is off by default and absent from the description then, so the
+// descriptions stored before the rule existed still match; the rule, when on, is part of it.
 TEST(EigenpairRule, DescriptionsCarryTheRuleOnlyWhenItIsOn) {
   RetrievalOptions o;
   EXPECT_EQ(describeFeatureOptions(o),
-            "faces=0 k=150 k_fraction=0.12 mass=barycentric descriptor=sgws+sihks R=3 "
+            "faces=0 k=150 k_fraction=0.12 mass=barycentric descriptor=sgws R=3 "
             "scales=paper dedup=0");
   const PreparedMesh p = prepareMesh(icosphere(3), o.prepare);  // 642 vertices
   EXPECT_EQ(computeShapeSpectrum(p.mesh, o).size(), 77);        // 12 % of them
   o.edges_per_wavelength = 5;
   EXPECT_NE(describeFeatureOptions(o).find(" edges_per_wavelength=5 "), std::string::npos);
+}
+
+// A database's feature description reads back into the options that made it, whatever they
+// are, so a server opened on it computes new shapes' features the same way.
+TEST(FeatureOptions, ADescriptionReadsBackIntoTheOptionsThatMadeIt) {
+  std::vector<RetrievalOptions> cases(5);
+  setDescriptorChannels(cases[1], "sgws+sihks");
+  cases[1].k_fraction = 0.2;
+  cases[2].edges_per_wavelength = 5;
+  cases[2].prepare.target_faces = 2000;
+  cases[2].eigen.k = 100;
+  setDescriptorChannels(cases[3], "hks+wks");
+  cases[3].eigen.mass = MassType::kMixedVoronoi;
+  cases[4].descriptor.sgws.resolution = 2;
+  cases[4].descriptor.sgws.scales = SgwsScales::kAuthors;
+  cases[4].descriptor.sgws.drop_duplicates = true;
+  for (const RetrievalOptions& o : cases) {
+    const std::string d = describeFeatureOptions(o);
+    const RetrievalOptions r = withFeatureOptions(RetrievalOptions{}, d);
+    EXPECT_EQ(describeFeatureOptions(r), d);
+    EXPECT_EQ(descriptorChannelsName(r), descriptorChannelsName(o)) << d;
+    EXPECT_EQ(r.k_fraction, o.k_fraction) << d;
+    EXPECT_EQ(r.edges_per_wavelength, o.edges_per_wavelength) << d;
+    EXPECT_EQ(r.prepare.target_faces, o.prepare.target_faces) << d;
+    EXPECT_EQ(r.eigen.k, o.eigen.k) << d;
+    EXPECT_EQ(r.eigen.mass, o.eigen.mass) << d;
+    EXPECT_EQ(r.descriptor.sgws.resolution, o.descriptor.sgws.resolution) << d;
+    EXPECT_EQ(r.descriptor.sgws.scales, o.descriptor.sgws.scales) << d;
+    EXPECT_EQ(r.descriptor.sgws.drop_duplicates, o.descriptor.sgws.drop_duplicates) << d;
+  }
+  // A rule that is off in the description is off in the result, whatever the base says.
+  RetrievalOptions base;
+  base.edges_per_wavelength = 5;
+  EXPECT_EQ(withFeatureOptions(base, describeFeatureOptions(RetrievalOptions{})).edges_per_wavelength,
+            0);
+  const std::string good = describeFeatureOptions(RetrievalOptions{});
+  for (const std::string& bad : std::vector<std::string>{
+           "faces=0 k=150", good + " colour=red", "faces=x" + good.substr(7),
+        "faces=0 k=1e9 k_fraction=0.12 mass=barycentric descriptor=sgws R=3 scales=paper dedup=0",
+        "faces=0 k=150 k_fraction=0.12 mass=barycentric descriptor=sgwz R=3 scales=paper dedup=0",
+        "faces=0 k=150 k_fraction=0.12 mass=barycentric descriptor=fsg", std::string("nonsense")})
+    EXPECT_EQ(thrownCode([&] { withFeatureOptions(RetrievalOptions{}, bad); }), "invalid_argument")
+        << bad;
 }
 
 TEST(Retrieval, QueryExpansionAveragesTheNearestNeighboursRows) {
@@ -522,7 +566,8 @@ TEST(Retrieval, DiffusionFollowsTheQuerysChain) {
 
 TEST(Retrieval, DescriptorChannelsParse) {
   RetrievalOptions o;
-  EXPECT_EQ(descriptorChannelsName(o), "sgws+sihks");  // the default fuses SIHKS
+  EXPECT_EQ(descriptorChannelsName(o), "sgws");  // the default: SGWS alone
+  EXPECT_EQ(o.vocabulary.size, 256);
   setDescriptorChannels(o, "wks");
   EXPECT_EQ(o.descriptor.type, DescriptorType::kWks);
   EXPECT_TRUE(o.fused.empty());
@@ -588,8 +633,9 @@ TEST(Cancellation, AFiredCancellationStopsKMeansTrainingAndDistances) {
   o.vocabulary.size = 4;
   o.vocabulary.restarts = 1;
   o.pyramid.spectrum = 0;  // the histograms alone
+  setDescriptorChannels(o, "sgws+sihks");  // two channels, so the weights are calibrated
   const std::vector<int> dims = channelDimensions(o);
-  ASSERT_EQ(dims.size(), 2u);  // the default fuses a second signature
+  ASSERT_EQ(dims.size(), 2u);
   const int width = dims[0] + dims[1];
   std::vector<Eigen::MatrixXd> d(6);
   std::vector<Eigen::VectorXd> phi2(6);
@@ -628,6 +674,7 @@ TEST(Parallel, AnExceptionInsideAParallelLoopReachesTheCallerAsItself) {
   o.vocabulary.size = 4;
   o.vocabulary.restarts = 1;
   o.pyramid.spectrum = 0;  // the histograms alone
+  setDescriptorChannels(o, "sgws+sihks");
   const std::vector<int> dims = channelDimensions(o);
   std::vector<Eigen::MatrixXd> d(8);
   std::vector<Eigen::VectorXd> phi2(8);

@@ -602,23 +602,52 @@ TEST(Service, ADatabaseKeepsTheDescriptorsItWasMadeWith) {
   test::TempDir dir("features");
   const std::string db = dir.file("f.db");
   {
-    ServerProcess server(db, {"--descriptor", "sgws"});
+    ServerProcess server(db, {"--descriptor", "sgws+sihks"});
     v1::IngestReply r;
     ASSERT_TRUE(ingest(server.stub(), "t.off", torusOff(12, 8, 0.2), "", &r).ok());
-    EXPECT_NE(stats(server.stub()).features().find("descriptor=sgws "), std::string::npos);
+    EXPECT_NE(stats(server.stub()).features().find("descriptor=sgws+sihks "), std::string::npos);
     EXPECT_EQ(server.stop(), 0);
   }
-  // The default (sgws+sihks) refuses it, naming both, and leaves it as it was.
-  const std::string log = dir.file("refused.log");
-  const int rc = std::system(
-      (std::string(SHAPE_SERVER_BINARY) + " --db " + db + " --listen 127.0.0.1:0 2> " + log)
-          .c_str());
-  EXPECT_NE(WEXITSTATUS(rc), 0);
-  const std::string err = readAll(log);
-  EXPECT_NE(err.find("descriptor=sgws "), std::string::npos) << err;
-  EXPECT_NE(err.find("descriptor=sgws+sihks"), std::string::npos) << err;
-  ServerProcess again(db, {"--descriptor", "sgws"});
+  // Given another descriptor (or any other feature flag), the server refuses it, naming both,
+  // and leaves it as it was.
+  for (const std::string flag : {"--descriptor sgws", "--k-fraction 0.2"}) {
+    const std::string log = dir.file("refused.log");
+    // (timeout: a server that opened it would serve until killed)
+    const int rc = std::system((std::string("timeout 60 ") + SHAPE_SERVER_BINARY + " --db " + db +
+                                " --listen 127.0.0.1:0 " + flag + " 2> " + log)
+                                   .c_str());
+    EXPECT_NE(WEXITSTATUS(rc), 0) << flag;
+    const std::string err = readAll(log);
+    EXPECT_NE(err.find("descriptor=sgws+sihks "), std::string::npos) << err;
+    EXPECT_NE(err.find(flag == "--descriptor sgws" ? "descriptor=sgws " : "k_fraction=0.2"),
+              std::string::npos)
+        << err;
+  }
+  // Without feature flags the server opens it with its own (not the defaults, SGWS alone),
+  // and a new shape gets the same features: its two-channel histogram ranks it against the
+  // stored one.
+  ServerProcess again(db, {});
   EXPECT_EQ(stats(again.stub()).shapes(), 1);
+  EXPECT_NE(stats(again.stub()).features().find("descriptor=sgws+sihks "), std::string::npos);
+  v1::IngestReply r;
+  ASSERT_TRUE(ingest(again.stub(), "u.off", torusOff(14, 9, 0.25), "", &r).ok());
+  EXPECT_EQ(stats(again.stub()).shapes(), 2);
+  // A new database gets the defaults.
+  ServerProcess fresh(dir.file("g.db"), {});
+  EXPECT_NE(stats(fresh.stub()).features().find("descriptor=sgws "), std::string::npos);
+}
+
+// --faces decimates every mesh before its spectrum, in ingests and queries by mesh alike, and
+// is a feature option of the database.
+TEST(Service, FacesDecimatesIngestsAndIsPartOfTheFeatures) {
+  test::TempDir dir("faces");
+  ServerProcess server(dir.file("f.db"), {"--faces", "120"});
+  v1::IngestReply r;
+  ASSERT_TRUE(ingest(server.stub(), "t.off", torusOff(16, 10, 0.3), "", &r).ok());  // 320 faces
+  EXPECT_LE(r.faces(), 120);
+  EXPECT_GE(r.faces(), 100);
+  EXPECT_EQ(r.vertices() * 2, r.faces());  // still a torus: V - E + F = 0
+  EXPECT_NE(stats(server.stub()).features().find("faces=120 "), std::string::npos);
 }
 
 }  // namespace

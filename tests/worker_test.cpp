@@ -172,7 +172,7 @@ TEST(Workers, WorkerChecksTokenOptionsAndServesHealth) {
     auto stream = w.stub().Extract(c.get());
     v1::ExtractChunk chunk;
     chunk.mutable_header()->set_name("t.off");
-    chunk.mutable_options()->set_channels("sgws+sihks");
+    chunk.mutable_options()->set_channels(descriptorChannelsName(RetrievalOptions()));
     chunk.mutable_options()->set_features(features);
     chunk.set_data(mesh);
     stream->Write(chunk);

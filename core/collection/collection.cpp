@@ -54,6 +54,12 @@ Collection::Collection(const std::string& db_path, CollectionOptions options)
   reloadState(true);
 }
 
+std::string Collection::storedFeatures(const std::string& db_path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(db_path, ec)) return "";
+  return Store(db_path).meta("features");
+}
+
 void Collection::removeStaleTemporaries() const {
   namespace fs = std::filesystem;
   const fs::path index(index_path_);

@@ -128,6 +128,11 @@ class Collection {
   Collection(const std::string& db_path, CollectionOptions options = {});
   ~Collection();
 
+  // The feature options (describeFeatureOptions) the database at `db_path` was made with; ""
+  // when it holds none yet or there is no file (none is created). Throws Error(kIo) for a
+  // file that is not a usable database.
+  static std::string storedFeatures(const std::string& db_path);
+
   // Long calls take a Cancellation: once it fires they stop (within about a second) with
   // Error(kCancelled), and nothing is stored.
   IngestResult ingest(const IngestInput& input, const Cancellation& cancel = {});

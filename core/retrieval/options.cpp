@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <stdexcept>
 
+#include "spectral/laplacian.h"
 #include "util/error.h"
 
 namespace shape {
@@ -49,6 +51,62 @@ std::string describeAllOptions(const RetrievalOptions& o) {
 std::string describeFeatureOptions(const RetrievalOptions& o) {
   const std::string all = describeOptions(o);
   return all.substr(0, all.find(" vocab="));
+}
+
+RetrievalOptions withFeatureOptions(const RetrievalOptions& base, const std::string& description) {
+  auto refuse = [&](const std::string& why) {
+    return Error(ErrorCode::kInvalidArgument,
+                 "cannot read the feature options '" + description + "': " + why);
+  };
+  RetrievalOptions o = base;
+  o.edges_per_wavelength = 0;  // absent when off
+  std::istringstream in(description);
+  std::string item;
+  while (in >> item) {
+    const size_t eq = item.find('=');
+    if (eq == std::string::npos) throw refuse("'" + item + "' is not key=value");
+    const std::string key = item.substr(0, eq), value = item.substr(eq + 1);
+    bool known = true;
+    try {
+      size_t used = 0;
+      auto number = [&](auto parse) {
+        const auto v = parse(value, &used);
+        if (used != value.size()) throw std::invalid_argument(value);
+        return v;
+      };
+      auto integer = [&] { return number([](const std::string& t, size_t* n) { return std::stoi(t, n); }); };
+      auto real = [&] { return number([](const std::string& t, size_t* n) { return std::stod(t, n); }); };
+      if (key == "faces")
+        o.prepare.target_faces = integer();
+      else if (key == "k")
+        o.eigen.k = integer();
+      else if (key == "k_fraction")
+        o.k_fraction = real();
+      else if (key == "edges_per_wavelength")
+        o.edges_per_wavelength = real();
+      else if (key == "mass")
+        o.eigen.mass = parseMassType(value);
+      else if (key == "descriptor")
+        setDescriptorChannels(o, value);
+      else if (key == "R")
+        o.descriptor.sgws.resolution = integer();
+      else if (key == "scales")
+        o.descriptor.sgws.scales = parseSgwsScales(value);
+      else if (key == "dedup")
+        o.descriptor.sgws.drop_duplicates = integer() != 0;
+      else
+        known = false;
+    } catch (const std::logic_error&) {  // std::stoi/stod: not a number, out of range
+      throw refuse("'" + item + "' is not a number");
+    } catch (const Error& e) {  // a name the parsers do not know
+      throw refuse(e.what());
+    }
+    if (!known) throw refuse("unknown key '" + key + "'");
+  }
+  if (o.use_fsg) throw refuse("the FSG descriptor is not served");
+  if (describeFeatureOptions(o) != description)
+    throw refuse("it reads back as '" + describeFeatureOptions(o) + "'");
+  return o;
 }
 
 namespace {

@@ -21,14 +21,14 @@ struct RetrievalOptions {
   // The point-signature channels: descriptor.type, then the fused ones (late fusion: each
   // gets its own vocabulary and histograms, weighted so that every channel contributes the
   // same mean distance; a shape's vector holds them side by side in every partition).
-  // Default SGWS fused with SIHKS.
+  // Default SGWS alone (docs/design.md "SGWS alone at 256 words").
   DescriptorOptions descriptor;
-  std::vector<DescriptorType> fused = {DescriptorType::kSihks};
+  std::vector<DescriptorType> fused;
   // Instead of the spectral channels: the feature structural graph descriptor alone
   // (core/fsg/), with these options.
   bool use_fsg = false;
   FsgOptions fsg;
-  VocabularyOptions vocabulary;   // 128 words per channel
+  VocabularyOptions vocabulary;   // 256 words per channel
   Coding coding = Coding::kSoft;  // kernel codebook
   PyramidOptions pyramid;         // levels, level combination, per-level metric
   bool area_weighted = false;     // weight each vertex's code by its lumped mass
@@ -56,7 +56,7 @@ struct RetrievalOptions {
   double edges_per_wavelength = 0;
   RetrievalOptions() {
     descriptor.sgws.resolution = 3;
-    vocabulary.size = 128;
+    vocabulary.size = 256;
     pyramid.levels = 1;
     pyramid.combine = Combine::kSum;
     pyramid.distance = HistogramDistance::kChi2;
@@ -73,6 +73,12 @@ std::string describeAllOptions(const RetrievalOptions& options);
 // The part of describeOptions that shapes a spectrum and a point descriptor (everything
 // before the vocabulary): a database holds features of one such kind only.
 std::string describeFeatureOptions(const RetrievalOptions& options);
+
+// `base` with the feature options of a describeFeatureOptions() line (a database's): faces, k,
+// k_fraction, edges_per_wavelength, mass, descriptor and the SGWS settings. Throws
+// Error(kInvalidArgument) for a line it cannot read back exactly (an unknown key or value,
+// the FSG descriptor), naming the line.
+RetrievalOptions withFeatureOptions(const RetrievalOptions& base, const std::string& description);
 
 // The eigen options used to solve a mesh: k capped by k_fraction and, with
 // edges_per_wavelength, by Weyl's prediction of the resolved count (with a margin, so that
