@@ -486,14 +486,15 @@ TEST(FeatureOptions, ADescriptionReadsBackIntoTheOptionsThatMadeIt) {
   // A rule that is off in the description is off in the result, whatever the base says.
   RetrievalOptions base;
   base.edges_per_wavelength = 5;
-  EXPECT_EQ(withFeatureOptions(base, describeFeatureOptions(RetrievalOptions{})).edges_per_wavelength,
-            0);
+  EXPECT_EQ(
+      withFeatureOptions(base, describeFeatureOptions(RetrievalOptions{})).edges_per_wavelength, 0);
   const std::string good = describeFeatureOptions(RetrievalOptions{});
-  for (const std::string& bad : std::vector<std::string>{
-           "faces=0 k=150", good + " colour=red", "faces=x" + good.substr(7),
-        "faces=0 k=1e9 k_fraction=0.12 mass=barycentric descriptor=sgws R=3 scales=paper dedup=0",
-        "faces=0 k=150 k_fraction=0.12 mass=barycentric descriptor=sgwz R=3 scales=paper dedup=0",
-        "faces=0 k=150 k_fraction=0.12 mass=barycentric descriptor=fsg", std::string("nonsense")})
+  for (
+      const std::string& bad : std::vector<std::string>{
+          "faces=0 k=150", good + " colour=red", "faces=x" + good.substr(7),
+          "faces=0 k=1e9 k_fraction=0.12 mass=barycentric descriptor=sgws R=3 scales=paper dedup=0",
+          "faces=0 k=150 k_fraction=0.12 mass=barycentric descriptor=sgwz R=3 scales=paper dedup=0",
+          "faces=0 k=150 k_fraction=0.12 mass=barycentric descriptor=fsg", std::string("nonsense")})
     EXPECT_EQ(thrownCode([&] { withFeatureOptions(RetrievalOptions{}, bad); }), "invalid_argument")
         << bad;
 }
@@ -632,7 +633,7 @@ TEST(Cancellation, AFiredCancellationStopsKMeansTrainingAndDistances) {
   RetrievalOptions o;
   o.vocabulary.size = 4;
   o.vocabulary.restarts = 1;
-  o.pyramid.spectrum = 0;  // the histograms alone
+  o.pyramid.spectrum = 0;                  // the histograms alone
   setDescriptorChannels(o, "sgws+sihks");  // two channels, so the weights are calibrated
   const std::vector<int> dims = channelDimensions(o);
   ASSERT_EQ(dims.size(), 2u);

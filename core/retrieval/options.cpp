@@ -74,8 +74,12 @@ RetrievalOptions withFeatureOptions(const RetrievalOptions& base, const std::str
         if (used != value.size()) throw std::invalid_argument(value);
         return v;
       };
-      auto integer = [&] { return number([](const std::string& t, size_t* n) { return std::stoi(t, n); }); };
-      auto real = [&] { return number([](const std::string& t, size_t* n) { return std::stod(t, n); }); };
+      auto integer = [&] {
+        return number([](const std::string& t, size_t* n) { return std::stoi(t, n); });
+      };
+      auto real = [&] {
+        return number([](const std::string& t, size_t* n) { return std::stod(t, n); });
+      };
       if (key == "faces")
         o.prepare.target_faces = integer();
       else if (key == "k")
