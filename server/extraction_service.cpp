@@ -13,12 +13,13 @@ using grpc::Status;
 using grpc::StatusCode;
 
 ExtractionService::ExtractionService(ServiceOptions options, RetrievalOptions pipeline,
-                                     ShapeLimits limits, int cache_entries)
+                                     ShapeLimits limits, int cache_entries, bool follow_primary)
     : options_(std::move(options)),
       pipeline_(std::move(pipeline)),
       limits_(limits),
       guard_(options_),
-      cache_entries_(cache_entries) {}
+      cache_entries_(cache_entries),
+      follow_primary_(follow_primary) {}
 
 namespace {
 
@@ -72,6 +73,15 @@ Status ExtractionService::Extract(
         if (request.channels().empty())
           return Status(StatusCode::INVALID_ARGUMENT, "options.channels is required");
         RetrievalOptions pipeline = pipeline_;
+        if (follow_primary_) {
+          try {
+            pipeline = withFeatureOptions(pipeline_, request.features());
+          } catch (const Error& e) {
+            return Status(
+                StatusCode::FAILED_PRECONDITION,
+                std::string("this worker cannot compute the primary's features: ") + e.what());
+          }
+        }
         setDescriptorChannels(pipeline, request.channels());
         if (pipeline.use_fsg)
           return Status(StatusCode::INVALID_ARGUMENT,

@@ -22,13 +22,14 @@ namespace shape {
 class ExtractionService final : public v1::ShapeExtraction::Service {
  public:
   // `pipeline`: the options of this build (the request names the descriptor channels; the
-  // rest must describe as the request's `features` do). `limits`: --max-mesh-mb and
-  // --max-vertices.
+  // rest must describe as the request's `features` do). With `follow_primary` (a worker
+  // started without feature flags) the request's `features` are computed whatever they are,
+  // within the command lines' bounds. `limits`: --max-mesh-mb and --max-vertices.
   // `cache_entries` > 0: the last that many extractions are kept in memory, keyed by the
   // mesh bytes and the options, so the same mesh again costs no compute (re-ingesting into a
   // rebuilt primary; the commit-rate benchmark).
   ExtractionService(ServiceOptions options, RetrievalOptions pipeline, ShapeLimits limits,
-                    int cache_entries = 0);
+                    int cache_entries = 0, bool follow_primary = false);
 
   void beginShutdown() { guard_.beginShutdown(); }
   void cancelAll() { guard_.cancelAll(); }
@@ -57,6 +58,7 @@ class ExtractionService final : public v1::ShapeExtraction::Service {
   ShapeLimits limits_;
   CallGuard guard_;
   const int cache_entries_;
+  const bool follow_primary_;
   mutable std::mutex cache_mutex_;
   std::map<std::string, Cached> cache_;
   std::deque<std::string> cache_order_;  // oldest first

@@ -44,7 +44,8 @@ int serveWorker(const ServerFlags& f, const ServiceOptions& service_options,
   ShapeLimits limits;
   limits.max_mesh_bytes = f.options.max_mesh_bytes;
   limits.max_vertices = f.options.max_vertices;
-  ExtractionService service(service_options, f.options.pipeline, limits, f.cache_extractions);
+  ExtractionService service(service_options, f.options.pipeline, limits, f.cache_extractions,
+                            !f.feature_flags_given);
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
@@ -61,7 +62,9 @@ int serveWorker(const ServerFlags& f, const ServiceOptions& service_options,
             << (service_options.token.empty() ? "" : ", token required") << ", "
             << service_options.heavy_slots << " extractions at once, "
             << service_options.heavy_queue << " queued, features "
-            << describeFeatureOptions(f.options.pipeline) << "\n";
+            << (f.feature_flags_given ? describeFeatureOptions(f.options.pipeline)
+                                      : std::string("as each primary asks"))
+            << "\n";
   writePortFile(f, port);
   grpc::HealthCheckServiceInterface* health = server->GetHealthCheckService();
   if (health) health->SetServingStatus(true);

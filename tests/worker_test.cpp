@@ -160,6 +160,31 @@ TEST(WorkerCodec, RoundTripIsBitExactAndChecked) {
   EXPECT_THROW(decodeExtraction(lying, data + std::string(8, '\0'), 250000), Error);
 }
 
+// One Extract call on worker `w`: the mesh as one chunk, the default channels, `features`.
+grpc::Status extractOn(WorkerProcess& w, const std::string& token, const std::string& features,
+                       const std::string& mesh, v1::ExtractSummary* summary) {
+  auto c = ctx(token);
+  auto stream = w.stub().Extract(c.get());
+  v1::ExtractChunk chunk;
+  chunk.mutable_header()->set_name("t.off");
+  chunk.mutable_options()->set_channels(descriptorChannelsName(RetrievalOptions()));
+  chunk.mutable_options()->set_features(features);
+  chunk.set_data(mesh);
+  stream->Write(chunk);
+  stream->WritesDone();
+  v1::ExtractReply reply;
+  int64_t bytes = 0;
+  while (stream->Read(&reply)) {
+    if (reply.has_summary()) *summary = reply.summary();
+    bytes += static_cast<int64_t>(reply.data().size());
+  }
+  grpc::Status s = stream->Finish();
+  if (s.ok()) {
+    EXPECT_EQ(bytes, summary->data_bytes());
+  }
+  return s;
+}
+
 TEST(Workers, WorkerChecksTokenOptionsAndServesHealth) {
   TempDir dir("worker-checks");
   writeText(dir.file("token"), "s3cret-token\n");
@@ -168,26 +193,7 @@ TEST(Workers, WorkerChecksTokenOptionsAndServesHealth) {
   EXPECT_EQ(healthStatus(w.channel()), std::string("\x08\x01", 2));
   auto extract = [&](const std::string& token, const std::string& features, const std::string& mesh,
                      v1::ExtractSummary* summary) {
-    auto c = ctx(token);
-    auto stream = w.stub().Extract(c.get());
-    v1::ExtractChunk chunk;
-    chunk.mutable_header()->set_name("t.off");
-    chunk.mutable_options()->set_channels(descriptorChannelsName(RetrievalOptions()));
-    chunk.mutable_options()->set_features(features);
-    chunk.set_data(mesh);
-    stream->Write(chunk);
-    stream->WritesDone();
-    v1::ExtractReply reply;
-    int64_t bytes = 0;
-    while (stream->Read(&reply)) {
-      if (reply.has_summary()) *summary = reply.summary();
-      bytes += static_cast<int64_t>(reply.data().size());
-    }
-    grpc::Status s = stream->Finish();
-    if (s.ok()) {
-      EXPECT_EQ(bytes, summary->data_bytes());
-    }
-    return s;
+    return extractOn(w, token, features, mesh, summary);
   };
   const std::string features = describeFeatureOptions(RetrievalOptions());
   const std::string small = torusOff(12, 16), large = torusOff(30, 40);
@@ -204,6 +210,33 @@ TEST(Workers, WorkerChecksTokenOptionsAndServesHealth) {
   ASSERT_TRUE(ok.ok()) << ok.error_message();
   EXPECT_EQ(summary.vertices(), 12 * 16);
   EXPECT_EQ(summary.format(), "off");
+}
+
+// A worker started without feature flags computes the features each primary asks for (a
+// database made with other options, --faces on the primary); one given a feature flag keeps
+// to its own.
+TEST(Workers, AWorkerWithoutFeatureFlagsComputesThePrimarysFeatures) {
+  TempDir dir("worker-follows");
+  RetrievalOptions decimated;
+  decimated.prepare.target_faces = 120;
+  const std::string features = describeFeatureOptions(decimated);
+  const std::string mesh = torusOff(12, 16);  // 384 faces
+  WorkerProcess follows(dir.file("f"));
+  ASSERT_TRUE(follows.started()) << follows.log();
+  v1::ExtractSummary summary;
+  const grpc::Status ok = extractOn(follows, "", features, mesh, &summary);
+  ASSERT_TRUE(ok.ok()) << ok.error_message();
+  EXPECT_LE(summary.faces(), 120);
+  EXPECT_EQ(summary.vertices() * 2, summary.faces());  // still a torus
+  // Out of the command lines' bounds, or not a description: refused, computing nothing.
+  for (const std::string bad :
+       {std::string("faces=0 k=1"), describeFeatureOptions(RetrievalOptions()) + " colour=red"})
+    EXPECT_EQ(extractOn(follows, "", bad, mesh, &summary).error_code(), grpc::FAILED_PRECONDITION)
+        << bad;
+  WorkerProcess own(dir.file("o"), {"--k-fraction", "0.12"});
+  ASSERT_TRUE(own.started()) << own.log();
+  EXPECT_EQ(extractOn(own, "", features, mesh, &summary).error_code(), grpc::FAILED_PRECONDITION);
+  EXPECT_TRUE(extractOn(own, "", describeFeatureOptions(RetrievalOptions()), mesh, &summary).ok());
 }
 
 // A primary without workers and one with two give the same features, histograms and SHREC'11

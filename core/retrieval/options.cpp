@@ -108,6 +108,11 @@ RetrievalOptions withFeatureOptions(const RetrievalOptions& base, const std::str
     if (!known) throw refuse("unknown key '" + key + "'");
   }
   if (o.use_fsg) throw refuse("the FSG descriptor is not served");
+  // The command lines' bounds (evaluate --k, --R, --k-fraction, --edges-per-wavelength).
+  if (o.prepare.target_faces < 0 || o.eigen.k < 2 || o.eigen.k > 100000 || !(o.k_fraction >= 0) ||
+      o.k_fraction > 1 || !(o.edges_per_wavelength >= 0) || o.edges_per_wavelength > 100 ||
+      o.descriptor.sgws.resolution < 1 || o.descriptor.sgws.resolution > 12)
+    throw refuse("a value is out of bounds");
   if (describeFeatureOptions(o) != description)
     throw refuse("it reads back as '" + describeFeatureOptions(o) + "'");
   return o;

@@ -77,7 +77,7 @@ std::string describeFeatureOptions(const RetrievalOptions& options);
 // `base` with the feature options of a describeFeatureOptions() line (a database's): faces, k,
 // k_fraction, edges_per_wavelength, mass, descriptor and the SGWS settings. Throws
 // Error(kInvalidArgument) for a line it cannot read back exactly (an unknown key or value,
-// the FSG descriptor), naming the line.
+// the FSG descriptor) or with a value outside the command lines' bounds, naming the line.
 RetrievalOptions withFeatureOptions(const RetrievalOptions& base, const std::string& description);
 
 // The eigen options used to solve a mesh: k capped by k_fraction and, with
