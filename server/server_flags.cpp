@@ -318,7 +318,6 @@ std::string adoptStoredFeatures(ServerFlags& f) {
   } catch (const Error&) {
     return "";  // the collection refuses it, naming both descriptions
   }
-  f.descriptor = descriptorChannelsName(f.options.pipeline);
   return stored;
 }
 

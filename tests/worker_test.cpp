@@ -191,22 +191,18 @@ TEST(Workers, WorkerChecksTokenOptionsAndServesHealth) {
   WorkerProcess w(dir.file("w"), {"--token-file", dir.file("token"), "--max-vertices", "500"});
   ASSERT_TRUE(w.started()) << w.log();
   EXPECT_EQ(healthStatus(w.channel()), std::string("\x08\x01", 2));
-  auto extract = [&](const std::string& token, const std::string& features, const std::string& mesh,
-                     v1::ExtractSummary* summary) {
-    return extractOn(w, token, features, mesh, summary);
-  };
   const std::string features = describeFeatureOptions(RetrievalOptions());
   const std::string small = torusOff(12, 16), large = torusOff(30, 40);
   v1::ExtractSummary summary;
-  EXPECT_EQ(extract("", features, small, &summary).error_code(), grpc::UNAUTHENTICATED);
-  EXPECT_EQ(extract("wrong", features, small, &summary).error_code(), grpc::UNAUTHENTICATED);
-  EXPECT_EQ(extract("s3cret-token", "faces=0 k=1", small, &summary).error_code(),
+  EXPECT_EQ(extractOn(w, "", features, small, &summary).error_code(), grpc::UNAUTHENTICATED);
+  EXPECT_EQ(extractOn(w, "wrong", features, small, &summary).error_code(), grpc::UNAUTHENTICATED);
+  EXPECT_EQ(extractOn(w, "s3cret-token", "faces=0 k=1", small, &summary).error_code(),
             grpc::FAILED_PRECONDITION);
-  EXPECT_EQ(extract("s3cret-token", features, "OFF\n1 0 0\n", &summary).error_code(),
+  EXPECT_EQ(extractOn(w, "s3cret-token", features, "OFF\n1 0 0\n", &summary).error_code(),
             grpc::INVALID_ARGUMENT);
-  EXPECT_EQ(extract("s3cret-token", features, large, &summary).error_code(),
+  EXPECT_EQ(extractOn(w, "s3cret-token", features, large, &summary).error_code(),
             grpc::RESOURCE_EXHAUSTED);
-  const grpc::Status ok = extract("s3cret-token", features, small, &summary);
+  const grpc::Status ok = extractOn(w, "s3cret-token", features, small, &summary);
   ASSERT_TRUE(ok.ok()) << ok.error_message();
   EXPECT_EQ(summary.vertices(), 12 * 16);
   EXPECT_EQ(summary.format(), "off");
