@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "connection.h"
+#include "retrieval/options.h"
 
 namespace shape {
 
@@ -90,7 +91,9 @@ ClientCommand addTrainCommand(CLI::App& app) {
   TrainArgs& t = a->train;
   CLI::App* c =
       app.add_subcommand("train", "Train a new vocabulary on the stored shapes and make it active");
-  c->add_option("--vocab", t.vocabulary_size, "Vocabulary size (default: server's)");
+  c->add_option("--vocab", t.vocabulary_size,
+                "Words per descriptor channel (default: the active vocabulary's, else " +
+                    std::to_string(RetrievalOptions().vocabulary.size) + ")");
   c->add_option("--coding", t.coding, "hard, soft, uncertainty")
       ->check(CLI::IsMember({"hard", "soft", "uncertainty"}));
   CLI::Option* levels = c->add_option("--levels", a->levels,

@@ -82,7 +82,9 @@ TEST(NeighbourScales, InsertsAndErasuresKeepTheScalesOfAFreshComputation) {
     const Eigen::VectorXd fresh = localScales(H, k);
     for (int i = 0; i < n; ++i)
       ASSERT_NEAR(scales.scale(present[i]), fresh[i], 1e-12) << when << ", shape " << present[i];
-    if (n > 1) ASSERT_NEAR(scales.mean(), meanScale(fresh), 1e-12) << when;
+    if (n > 1) {
+      ASSERT_NEAR(scales.mean(), meanScale(fresh), 1e-12) << when;
+    }
   };
   auto scoredFor = [&](int id) {
     Neighbours scored;

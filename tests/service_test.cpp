@@ -145,6 +145,12 @@ TEST(Service, IngestTrainQueryDeleteAndRestart) {
       EXPECT_EQ(after.matches(i).id(), before_restart.matches(i).id());
       EXPECT_DOUBLE_EQ(after.matches(i).distance(), before_restart.matches(i).distance());
     }
+    // A retrain without a size keeps the active vocabulary's 16 words, not the default 256.
+    v1::TrainReply again;
+    ASSERT_TRUE(train(server.stub(), 0, &again).ok());
+    EXPECT_NE(again.vocabulary().id(), s.active().id());
+    EXPECT_EQ(again.vocabulary().size(), 16);
+    EXPECT_EQ(again.vocabulary().histograms(), 11);
   }
 }
 

@@ -225,7 +225,7 @@ TEST(Workers, AWorkerWithoutFeatureFlagsComputesThePrimarysFeatures) {
   EXPECT_LE(summary.faces(), 120);
   EXPECT_EQ(summary.vertices() * 2, summary.faces());  // still a torus
   // Out of the command lines' bounds, or not a description: refused, computing nothing.
-  for (const std::string bad :
+  for (const std::string& bad :
        {std::string("faces=0 k=1"), describeFeatureOptions(RetrievalOptions()) + " colour=red"})
     EXPECT_EQ(extractOn(follows, "", bad, mesh, &summary).error_code(), grpc::FAILED_PRECONDITION)
         << bad;

@@ -696,7 +696,14 @@ VocabularyRecord Collection::train(const TrainParams& params, const Cancellation
     store_->activateVocabulary(rec.id, histograms);
   } else {
     RetrievalOptions o = options_.pipeline;
-    if (params.vocabulary_size) o.vocabulary.size = *params.vocabulary_size;
+    if (params.vocabulary_size) {
+      o.vocabulary.size = *params.vocabulary_size;
+    } else {
+      // A retrain keeps the active vocabulary's word count, so the vectors keep their length
+      // (and a query its cost) when the default has changed since that vocabulary was made.
+      std::shared_lock<std::shared_mutex> read(state_);
+      if (active_) o.vocabulary.size = active_->vocabulary.options.size;
+    }
     if (params.coding) o.coding = *params.coding;
     if (params.levels) o.pyramid.levels = *params.levels;
     if (params.combine) o.pyramid.combine = *params.combine;

@@ -71,7 +71,7 @@ struct IngestResult {
 // What a training changes; an unset field takes the collection's default. Values are
 // typed and range-checked by the caller (the gRPC adapter checks every request field).
 struct TrainParams {
-  std::optional<int> vocabulary_size;  // words per descriptor channel
+  std::optional<int> vocabulary_size;  // words per channel; default the active vocabulary's
   std::optional<Coding> coding;
   std::optional<int> levels;  // ISPM levels, 0 = no partitions
   std::optional<Combine> combine;
