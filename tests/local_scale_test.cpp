@@ -7,7 +7,9 @@
 #include <sqlite3.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -39,6 +41,33 @@ TEST(LocalScale, ScaledDistanceIsTheHistogramPartInBothScalesUnitsPlusTheSpectru
 // Points on a line: a dense class A and a sparse class B. B's query at 1.5 is nearer A's edge
 // (1.2) than its own class (1.5), but in units of each shape's distance to its 2nd nearest,
 // B's member at 3.0 comes first.
+// histogramBound: a histogram part above it always scales past the bound, and one just
+// inside the bound's own histogram part stays within it (the margin is small).
+TEST(LocalScale, AHistogramPartAboveItsBoundScalesPastTheBound) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(0.01, 3);
+  int inside = 0;
+  for (int t = 0; t < 20000; ++t) {
+    const double sa = t % 7 ? u(rng) : 0, sb = u(rng), mean = u(rng), spectrum = u(rng);
+    const double bound = spectrum + (t % 5 ? u(rng) : 1e-13 * spectrum);
+    const double hb = histogramBound(bound, spectrum, sa, sb, mean);
+    ASSERT_GE(hb, 0);
+    const double above = std::nextafter(hb, 1e300);
+    EXPECT_GT(locallyScaled(above, spectrum, sa, sb, mean), bound) << t;
+    EXPECT_GT(locallyScaled(hb * 2, spectrum, sa, sb, mean), bound) << t;
+    // The exact histogram part that reaches the bound is within the margin of it.
+    const double a = sa > 0 ? sa : mean;
+    const double exact = (bound - spectrum) * std::sqrt(a * sb) / mean;
+    EXPECT_LE(exact, hb) << t;
+    EXPECT_LE(hb - exact, 1e-8 * (1 + bound) * std::sqrt(a * sb) / mean) << t;
+    inside += locallyScaled(exact * (1 - 1e-6), spectrum, sa, sb, mean) <= bound;
+  }
+  EXPECT_GT(inside, 19000);
+  EXPECT_EQ(histogramBound(1.0, 2.0, 1, 1, 1), -1);  // the spectrum part alone is past it
+  EXPECT_EQ(histogramBound(std::numeric_limits<double>::infinity(), 2.0, 1, 1, 1),
+            std::numeric_limits<double>::infinity());
+}
+
 TEST(LocalScale, ADenseClassNoLongerCrowdsTheNearestOfASparseOnesMember) {
   const std::vector<double> x{0.0, 0.1, 0.2, 0.3, 1.5, 3.0, 4.5};
   const int N = static_cast<int>(x.size());

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 #include <sstream>
 
@@ -563,6 +564,99 @@ TEST(Retrieval, DiffusionFollowsTheQuerysChain) {
   for (int x = 1; x < n; ++x) EXPECT_DOUBLE_EQ(R(0, x), s[x - 1]);
   EXPECT_EQ(diffuseQueries(D, D, DiffusionOptions{0, 0.5, 200}), D);
   EXPECT_EQ(thrownCode([&] { diffuseQueries(D, D, o, fired()); }), "cancelled");
+}
+
+// A bounded `between` (one that gives up on pairs past its bound, as the service's χ² does)
+// yields the very scores of the plain one, and it is asked to finish few of the pairs.
+TEST(Retrieval, DiffusionWithABoundedDistanceGivesTheSameScores) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g;
+  const int n = 120, dim = 6;
+  std::vector<Eigen::VectorXd> pts(n + 1);
+  for (int p = 0; p <= n; ++p) {  // four clusters along the first axis
+    pts[p] = Eigen::VectorXd(dim);
+    for (int i = 0; i < dim; ++i) pts[p][i] = g(rng) + (i == 0 ? 3.0 * (p % 4) : 0);
+  }
+  std::vector<double> d;
+  for (int x = 1; x <= n; ++x) d.push_back((pts[0] - pts[x]).norm());
+  const auto between = [&](int a, int b) { return (pts[a + 1] - pts[b + 1]).norm(); };
+  int finished = 0, asked = 0;
+  const auto bounded = [&](int a, int b, double bound) {
+    ++asked;
+    const double v = between(a, b);
+    if (v > bound) return std::numeric_limits<double>::infinity();
+    ++finished;
+    return v;
+  };
+  for (int k : {1, 5, 10}) {
+    const DiffusionOptions o{k, 0.5, 100};
+    finished = asked = 0;
+    const std::vector<double> plain = diffuseScores(d, o, between);
+    const std::vector<double> cut = diffuseScores(d, o, bounded);
+    ASSERT_EQ(plain.size(), cut.size());
+    for (int x = 0; x < n; ++x) EXPECT_EQ(plain[x], cut[x]) << "k " << k << ", candidate " << x;
+    EXPECT_EQ(asked, 100 * 99 / 2);
+    const int unhinted = finished;
+    // Hinted with each candidate's 2k nearest among all n (as the service's stored lists):
+    // the same scores again, every pair still asked once, and fewer finished.
+    std::vector<std::pair<int, int>> first;
+    for (int a = 0; a < n; ++a) {
+      std::vector<int> others;
+      for (int b = 0; b < n; ++b)
+        if (b != a) others.push_back(b);
+      std::partial_sort(others.begin(), others.begin() + 2 * k, others.end(),
+                        [&](int x, int y) { return between(a, x) < between(a, y); });
+      for (int r = 0; r < 2 * k; ++r) first.emplace_back(a, others[r]);
+    }
+    first.emplace_back(-1, 3);  // ignored: not a candidate
+    finished = asked = 0;
+    const std::vector<double> hinted = diffuseScores(d, o, bounded, first);
+    for (int x = 0; x < n; ++x) EXPECT_EQ(plain[x], hinted[x]) << "k " << k << ", candidate " << x;
+    EXPECT_EQ(asked, 100 * 99 / 2);
+    EXPECT_LT(finished, unhinted) << "k " << k;
+    EXPECT_LT(finished, asked / 3) << "k " << k;
+  }
+}
+
+// histogramDistance with a bound: exactly the unbounded value (bit for bit) when that is at
+// most the bound, a value above the bound otherwise; other metrics and spm ignore it.
+TEST(Pyramid, ABoundedHistogramDistanceIsExactUpToItsBound) {
+  const int n = 301, K = 256;  // χ² checks its bound every 64 entries
+  for (int L : {0, 1, 2}) {
+    for (int seed = 0; seed < 6; ++seed) {
+      const Eigen::MatrixXd ca = randomCodes(n, K, 10 + seed), cb = randomCodes(n, K, 20 + seed);
+      const Eigen::VectorXd pa = Eigen::VectorXd::Random(n), pb = Eigen::VectorXd::Random(n);
+      const Eigen::VectorXd A = buildPyramid(ca, pa, L), B = buildPyramid(cb, pb, L);
+      for (Combine c : {Combine::kSingle, Combine::kSum, Combine::kSpm}) {
+        for (HistogramDistance m : {HistogramDistance::kChi2, HistogramDistance::kL1}) {
+          PyramidOptions o;
+          o.levels = L;
+          o.combine = c;
+          o.distance = m;
+          const double exact = histogramDistance(A, B, K, o);
+          ASSERT_EQ(exact, pyramidParts(A, B, K, o).histograms);
+          ASSERT_GT(exact, 0);
+          bool stopped_early = false;
+          for (double f : {0.0, 0.1, 0.5, 0.9, 0.999999, 1.0, 1.5}) {
+            const double bound = f * exact, v = histogramDistance(A, B, K, o, bound);
+            if (exact <= bound) {
+              EXPECT_EQ(v, exact) << L << " " << f;
+            } else {
+              EXPECT_GT(v, bound) << L << " " << f;
+              EXPECT_LE(v, exact) << L << " " << f;  // a partial sum, never more
+            }
+            stopped_early |= v < exact;
+            if (m != HistogramDistance::kChi2 || c == Combine::kSpm) {
+              EXPECT_EQ(v, exact);
+            }
+          }
+          if (m == HistogramDistance::kChi2 && c != Combine::kSpm) {
+            EXPECT_TRUE(stopped_early) << "levels " << L;
+          }
+        }
+      }
+    }
+  }
 }
 
 TEST(Retrieval, DescriptorChannelsParse) {

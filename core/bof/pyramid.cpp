@@ -57,7 +57,8 @@ Eigen::VectorXd buildPyramid(const Eigen::MatrixXd& codes, const Eigen::VectorXd
 }
 
 double vectorDistance(const Eigen::Ref<const Eigen::VectorXd>& a,
-                      const Eigen::Ref<const Eigen::VectorXd>& b, HistogramDistance metric) {
+                      const Eigen::Ref<const Eigen::VectorXd>& b, HistogramDistance metric,
+                      double bound) {
   if (a.size() != b.size())
     throw Error(ErrorCode::kInvalidArgument, "histograms of different lengths");
   switch (metric) {
@@ -66,7 +67,7 @@ double vectorDistance(const Eigen::Ref<const Eigen::VectorXd>& a,
     case HistogramDistance::kL2:
       return (a - b).norm();
     case HistogramDistance::kChi2:
-      return chi2Sum<8>(a.data(), b.data(), static_cast<size_t>(a.size()), 0.0);
+      return chi2Sum<8>(a.data(), b.data(), static_cast<size_t>(a.size()), bound);
   }
   return 0;
 }
@@ -75,12 +76,14 @@ namespace {
 
 // Level l (starting at partition `offset`, P = 2^l partitions) of a against b, the smaller
 // of b's two orientations; the reversed one is read in place, partition by partition.
+// With bound > 0 (χ²): a value above `bound` may be a partial sum (each orientation's sums
+// stop once they pass it; the smaller orientation is exact whenever it is at most `bound`).
 double levelDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int K, int l, int offset,
-                     HistogramDistance metric) {
+                     HistogramDistance metric, double bound = 0) {
   const int P = 1 << l;
   const auto al = a.segment(static_cast<Eigen::Index>(offset) * K, P * K);
   const auto bl = b.segment(static_cast<Eigen::Index>(offset) * K, P * K);
-  const double d = vectorDistance(al, bl, metric);
+  const double d = vectorDistance(al, bl, metric, bound);
   if (P == 1) return d;
   double r = 0;
   if (metric == HistogramDistance::kL2) {
@@ -88,8 +91,18 @@ double levelDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int K, 
       r += (al.segment(p * K, K) - bl.segment((P - 1 - p) * K, K)).squaredNorm();
     r = std::sqrt(r);
   } else {
-    for (int p = 0; p < P; ++p)
-      r += vectorDistance(al.segment(p * K, K), bl.segment((P - 1 - p) * K, K), metric);
+    for (int p = 0; p < P; ++p) {
+      // What the partitions still to come may add before r passes the bound (0 = no bound:
+      // r is at the bound, and what follows decides).
+      const double left = bound > 0 ? bound - r : 0;
+      const auto ap = al.segment(p * K, K), bp = bl.segment((P - 1 - p) * K, K);
+      double v = vectorDistance(ap, bp, metric, left);
+      if (left > 0 && v > left) {
+        if (r + v > bound) return std::min(d, r + v);  // past the bound: r may be partial
+        v = vectorDistance(ap, bp, metric);  // rounding put r + v back at the bound: finish
+      }
+      r += v;
+    }
   }
   return std::min(d, r);
 }
@@ -117,14 +130,25 @@ double pyramidDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int w
   return parts.histograms + parts.spectrum;
 }
 
-PyramidParts pyramidParts(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
-                          const PyramidOptions& options) {
-  checkLayout(a, b, words, options);
+namespace {
+
+// The combined level distances; bound as in histogramDistance (0 = none).
+double combinedLevels(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+                      const PyramidOptions& options, double bound) {
   const int L = options.levels;
+  if (options.distance != HistogramDistance::kChi2 || options.combine == Combine::kSpm) bound = 0;
   double d = 0;
   for (int l = 0, offset = 0; l <= L; offset += 1 << l, ++l) {
     if (options.combine == Combine::kSingle && l < L) continue;
-    const double B = levelDistance(a, b, words, l, offset, options.distance);
+    // What this level may add before the sum passes the bound (0 = no bound: the sum is at
+    // the bound, and what follows decides). Level distances are ≥ 0, so the sum only grows.
+    const double left = bound > 0 ? (options.combine == Combine::kSum ? bound - d : bound) : 0;
+    double B = levelDistance(a, b, words, l, offset, options.distance, left);
+    if (left > 0 && B > left) {
+      const double sum = options.combine == Combine::kSum ? d + B : B;
+      if (sum > bound) return sum;  // past the bound: may be a partial sum
+      B = levelDistance(a, b, words, l, offset, options.distance);  // rounding: finish exactly
+    }
     switch (options.combine) {
       case Combine::kSingle:
         d = B;
@@ -137,10 +161,26 @@ PyramidParts pyramidParts(const Eigen::VectorXd& a, const Eigen::VectorXd& b, in
         break;
     }
   }
+  return d;
+}
+
+}  // namespace
+
+double histogramDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+                         const PyramidOptions& options, double bound) {
+  checkLayout(a, b, words, options);
+  // A bound of exactly 0 still stops at the first positive partial sum.
+  return combinedLevels(a, b, words, options, bound < 0 ? 0 : std::max(bound, 1e-300));
+}
+
+PyramidParts pyramidParts(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+                          const PyramidOptions& options) {
+  checkLayout(a, b, words, options);
+  const double d = combinedLevels(a, b, words, options, 0);
   PyramidParts parts;
   parts.histograms = d;
   if (options.spectrum > 0) {
-    const Eigen::Index tail = pyramidLength(words, L);
+    const Eigen::Index tail = pyramidLength(words, options.levels);
     parts.spectrum = spectrumDistance(a.tail(a.size() - tail), b.tail(b.size() - tail));
   }
   return parts;

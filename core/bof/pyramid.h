@@ -65,6 +65,13 @@ struct PyramidParts {
 PyramidParts pyramidParts(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
                           const PyramidOptions& options);
 
+// PyramidParts::histograms alone. With bound ≥ 0 it may stop once it knows the value exceeds
+// `bound` (χ² summed level by level; other metrics and the spm combination always finish)
+// and then returns a partial sum above `bound`; a value at most `bound` is the exact one,
+// bit for bit.
+double histogramDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+                         const PyramidOptions& options, double bound = -1);
+
 // N by N distances between pyramid vectors (symmetric, zero diagonal), rows in parallel; with
 // `spectrum_part`, also the spectrum channel's part of each (same pass).
 // Throws Error(kInvalidArgument) when a vector does not fit the layout, Error(kCancelled) once
@@ -74,8 +81,10 @@ Eigen::MatrixXd distanceMatrix(const std::vector<Eigen::VectorXd>& pyramids, int
                                Eigen::MatrixXd* spectrum_part = nullptr);
 
 // Distance between two vectors in the chosen metric (χ²: Σ (a-b)²/(a+b), zero terms skipped).
+// With bound > 0 and χ², a sum above `bound` may be returned before it is complete.
 double vectorDistance(const Eigen::Ref<const Eigen::VectorXd>& a,
-                      const Eigen::Ref<const Eigen::VectorXd>& b, HistogramDistance metric);
+                      const Eigen::Ref<const Eigen::VectorXd>& b, HistogramDistance metric,
+                      double bound = 0);
 
 Combine parseCombine(const std::string& name);                      // single, sum, spm
 HistogramDistance parseHistogramDistance(const std::string& name);  // l1, l2, chi2

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <set>
 #include <unordered_set>
 
@@ -518,7 +519,36 @@ QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int 
   if (diffused > 0 && scored.size() > 1) {
     std::vector<double> d(scored.size());
     for (size_t x = 0; x < scored.size(); ++x) d[x] = scored[x].distance;
-    const std::vector<double> s = diffuseScores(d, diffusion, between);
+    // The graph reads each candidate's nearest only: a pair's χ² stops once its histogram
+    // part is past what the bound allows (+∞ is then returned: farther than any neighbour).
+    auto bounded = [&](int a, int b, double bound) {
+      if (!std::isfinite(bound)) return between(a, b);
+      const double spectrum = spectrumPartDistance(*pyramid[a], *pyramid[b], words, p);
+      const double h_bound = scaled
+                                 ? histogramBound(bound, spectrum, scale[a], scale[b], mean_scale)
+                                 : histogramBound(bound, spectrum, 1, 1, 1);
+      constexpr double kFar = std::numeric_limits<double>::infinity();
+      if (h_bound < 0) return kFar;
+      const double h = histogramDistance(*pyramid[a], *pyramid[b], words, p, h_bound);
+      if (h > h_bound) return kFar;
+      if (!scaled) return h + spectrum;
+      return locallyScaled(std::max(0.0, (h + spectrum) - spectrum), spectrum, scale[a], scale[b],
+                           mean_scale);
+    };
+    // The pool is the nearest `pool` candidates (sorted first above): the pairs that the
+    // stored nearest-others lists join are asked first, so that the bounds tighten early.
+    std::vector<std::pair<int, int>> first;
+    if (scaled) {
+      const int pool = std::min(static_cast<int>(scored.size()), diffusion.pool);
+      std::unordered_map<int64_t, int> position;
+      for (int x = 0; x < pool; ++x) position.emplace(scored[x].id, x);
+      for (int x = 0; x < pool; ++x)
+        for (const auto& [id, unused] : scales_.list(scored[x].id)) {
+          const auto it = position.find(id);
+          if (it != position.end() && it->second != x) first.emplace_back(x, it->second);
+        }
+    }
+    const std::vector<double> s = diffuseScores(d, diffusion, bounded, first);
     for (size_t x = 0; x < scored.size(); ++x) scored[x].distance = s[x];
   }
   // The nearest shapes keep their own pyramids for the per-level distances.

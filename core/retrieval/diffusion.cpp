@@ -60,6 +60,13 @@ Eigen::VectorXd rankingScores(const Eigen::MatrixXd& L, int neighbours, double a
 std::vector<double> diffuseScores(const std::vector<double>& distances,
                                   const DiffusionOptions& options,
                                   const std::function<double(int a, int b)>& between) {
+  return diffuseScores(distances, options, [&](int a, int b, double) { return between(a, b); });
+}
+
+std::vector<double> diffuseScores(const std::vector<double>& distances,
+                                  const DiffusionOptions& options,
+                                  const std::function<double(int a, int b, double bound)>& between,
+                                  const std::vector<std::pair<int, int>>& first) {
   const int n = static_cast<int>(distances.size());
   if (options.neighbours <= 0 || n < 2 || options.pool < 2) return distances;
   if (!(options.alpha > 0 && options.alpha < 1))
@@ -71,13 +78,57 @@ std::vector<double> diffuseScores(const std::vector<double>& distances,
     return distances[x] < distances[y] || (distances[x] == distances[y] && x < y);
   });
   pool.resize(p);
+  // Each node's k smallest distances so far, a max-heap (node 0 the query): rankingScores
+  // reads a node's k nearest only, so a pair beyond both nodes' k-th is never read.
+  const int k = std::min(options.neighbours, p);
+  std::vector<std::vector<double>> nearest(p + 1);
+  auto offer = [&](int node, double v) {
+    std::vector<double>& h = nearest[node];
+    if (static_cast<int>(h.size()) < k) {
+      h.push_back(v);
+      std::push_heap(h.begin(), h.end());
+    } else if (v < h.front()) {
+      std::pop_heap(h.begin(), h.end());
+      h.back() = v;
+      std::push_heap(h.begin(), h.end());
+    }
+  };
+  auto kth = [&](int node) {
+    const std::vector<double>& h = nearest[node];
+    return static_cast<int>(h.size()) < k ? std::numeric_limits<double>::infinity() : h.front();
+  };
   Eigen::MatrixXd L(p + 1, p + 1);
   L(0, 0) = 0;
   for (int i = 0; i < p; ++i) {
     L(0, i + 1) = L(i + 1, 0) = distances[pool[i]];
     L(i + 1, i + 1) = 0;
-    for (int j = i + 1; j < p; ++j) L(i + 1, j + 1) = L(j + 1, i + 1) = between(pool[i], pool[j]);
+    offer(0, distances[pool[i]]);
+    offer(i + 1, distances[pool[i]]);
   }
+  // Pool positions i < j, each pair asked once: the hinted pairs first.
+  std::vector<char> done(first.empty() ? 0 : static_cast<size_t>(p) * p, 0);
+  auto ask = [&](int i, int j) {
+    const double v = between(pool[i], pool[j], std::max(kth(i + 1), kth(j + 1)));
+    L(i + 1, j + 1) = L(j + 1, i + 1) = v;
+    offer(i + 1, v);
+    offer(j + 1, v);
+  };
+  if (!first.empty()) {
+    std::vector<int> position(n, -1);
+    for (int i = 0; i < p; ++i) position[pool[i]] = i;
+    for (const auto& [a, b] : first) {
+      if (a < 0 || b < 0 || a >= n || b >= n) continue;
+      int i = position[a], j = position[b];
+      if (i < 0 || j < 0 || i == j) continue;
+      if (i > j) std::swap(i, j);
+      if (done[static_cast<size_t>(i) * p + j]) continue;
+      done[static_cast<size_t>(i) * p + j] = 1;
+      ask(i, j);
+    }
+  }
+  for (int i = 0; i < p; ++i)
+    for (int j = i + 1; j < p; ++j)
+      if (done.empty() || !done[static_cast<size_t>(i) * p + j]) ask(i, j);
   const Eigen::VectorXd f = rankingScores(L, options.neighbours, options.alpha);
   // f_x / f_q: unreached candidates (f ≤ 0) get a large finite score, in distance order.
   constexpr double kUnreached = 700;  // -log of the smallest normal double's neighbourhood

@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 #include <functional>
+#include <utility>
 #include <vector>
 
 #include "util/cancel.h"
@@ -31,6 +32,18 @@ struct DiffusionOptions {
 std::vector<double> diffuseScores(const std::vector<double>& distances,
                                   const DiffusionOptions& options,
                                   const std::function<double(int a, int b)>& between);
+
+// The same scores, with a `between` that may stop early: between(a, b, bound) returns the
+// distance when it is at most `bound`, and may return any value above `bound` (+∞ included)
+// when the distance is larger. The graph only needs each node's nearest, and a pair farther
+// than both of its nodes' current k-th nearest is neither's, so the bound passed is the larger
+// of those two (+∞ until both have k). `first` (optional) names pairs of candidates likely to
+// be near each other, asked before the rest so that the bounds tighten early. The scores
+// equal the plain version's exactly.
+std::vector<double> diffuseScores(const std::vector<double>& distances,
+                                  const DiffusionOptions& options,
+                                  const std::function<double(int a, int b, double bound)>& between,
+                                  const std::vector<std::pair<int, int>>& first = {});
 
 // diffuseScores over all-pairs matrices: row q of the result holds q's scores of every other
 // shape from Q's row q (the query's distances, e.g. expanded) and D's entries between the

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace shape {
 namespace {
@@ -23,6 +24,17 @@ double locallyScaled(double histograms, double spectrum, double scale_a, double 
   const double a = std::max(scale_a > 0 ? scale_a : mean_scale, kSmallestScale);
   const double b = std::max(scale_b > 0 ? scale_b : mean_scale, kSmallestScale);
   return std::max(histograms, 0.0) * mean_scale / std::sqrt(a * b) + spectrum;
+}
+
+double histogramBound(double bound, double spectrum, double scale_a, double scale_b,
+                      double mean_scale) {
+  if (!std::isfinite(bound)) return std::numeric_limits<double>::infinity();
+  const double a = std::max(scale_a > 0 ? scale_a : mean_scale, kSmallestScale);
+  const double b = std::max(scale_b > 0 ? scale_b : mean_scale, kSmallestScale);
+  // Rounding moves the scaled sum by a few ulps of `bound`; 1e-9 of it is ample.
+  const double room = bound - spectrum + 1e-9 * std::abs(bound);
+  if (room < 0) return -1;
+  return room * std::sqrt(a * b) / mean_scale * (1 + 1e-9);
 }
 
 double meanScale(const Eigen::VectorXd& scales) {

@@ -37,6 +37,14 @@ double kthSmallest(std::vector<double>& values, int k);
 double locallyScaled(double histograms, double spectrum, double scale_a, double scale_b,
                      double mean_scale);
 
+// A bound on the histogram part for a bound on the scaled distance: whenever
+// locallyScaled(h, spectrum, scale_a, scale_b, mean_scale) ≤ bound, h ≤ the result (with a
+// margin for rounding), so a pair whose h is larger is farther than `bound`. scale_a = scale_b
+// = mean_scale gives the bound of the plain sum h + spectrum. −1 when no h fits (the spectrum
+// part alone is past the bound); +∞ for an infinite bound.
+double histogramBound(double bound, double spectrum, double scale_a, double scale_b,
+                      double mean_scale);
+
 // The mean of the positive scales (1 when there is none).
 double meanScale(const Eigen::VectorXd& scales);
 
