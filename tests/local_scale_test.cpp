@@ -129,7 +129,18 @@ TEST(NeighbourScales, InsertsAndErasuresKeepTheScalesOfAFreshComputation) {
   }
   for (int gone : {3, 17, 18, 0, 39, 25}) {
     present.erase(std::find(present.begin(), present.end(), gone));
-    for (int64_t a : scales.erase(gone)) scales.set(a, scoredFor(static_cast<int>(a)));
+    // erase names exactly the shapes whose lists held it, in increasing id.
+    std::vector<int64_t> holders;
+    for (int a : present)
+      for (const auto& e : scales.list(a))
+        if (e.first == gone) holders.push_back(a);
+    std::sort(holders.begin(), holders.end());
+    const std::vector<int64_t> affected = scales.erase(gone);
+    EXPECT_EQ(affected, holders) << "erasing " << gone;
+    for (int64_t a : affected) {
+      for (const auto& e : scales.list(a)) EXPECT_NE(e.first, gone) << a;
+      scales.set(a, scoredFor(static_cast<int>(a)));
+    }
     EXPECT_FALSE(scales.has(gone));
     check("after erasing " + std::to_string(gone));
   }

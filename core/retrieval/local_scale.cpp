@@ -116,11 +116,26 @@ Neighbours NeighbourScales::nearestOf(int64_t id, const Neighbours& scored) cons
   return out;
 }
 
+void NeighbourScales::link(int64_t held, int64_t holder) { holders_[held].push_back(holder); }
+
+void NeighbourScales::unlink(int64_t held, int64_t holder) {
+  auto it = holders_.find(held);
+  if (it == holders_.end()) return;
+  std::vector<int64_t>& h = it->second;
+  auto at = std::find(h.begin(), h.end(), holder);
+  if (at == h.end()) return;
+  *at = h.back();
+  h.pop_back();
+  if (h.empty()) holders_.erase(it);
+}
+
 void NeighbourScales::set(int64_t id, Neighbours list) {
   list = nearestOf(id, list);
   account(scale(id), -1);
   Neighbours& slot = lists_[id];
+  for (const auto& e : slot) unlink(e.first, id);
   slot = std::move(list);
+  for (const auto& e : slot) link(e.first, id);
   account(scale(id), +1);
 }
 
@@ -136,7 +151,11 @@ std::vector<int64_t> NeighbourScales::insert(int64_t id, const Neighbours& score
     if (static_cast<int>(l.size()) >= k_ && (l.empty() || !nearer(entry, l.back()))) continue;
     account(scale(other), -1);
     l.insert(std::upper_bound(l.begin(), l.end(), entry, nearer), entry);
-    if (static_cast<int>(l.size()) > k_) l.pop_back();
+    link(id, other);
+    if (static_cast<int>(l.size()) > k_) {
+      unlink(l.back().first, other);
+      l.pop_back();
+    }
     account(scale(other), +1);
     changed.push_back(other);
   }
@@ -147,18 +166,25 @@ std::vector<int64_t> NeighbourScales::erase(int64_t id) {
   auto it = lists_.find(id);
   if (it != lists_.end()) {
     account(scale(id), -1);
+    for (const auto& e : it->second) unlink(e.first, id);
     lists_.erase(it);
   }
   std::vector<int64_t> affected;
-  for (auto& [other, l] : lists_) {
-    auto at = std::find_if(l.begin(), l.end(), [id](const auto& e) { return e.first == id; });
-    if (at == l.end()) continue;
-    account(scale(other), -1);
-    l.erase(at);
-    account(scale(other), +1);
-    affected.push_back(other);
+  if (auto h = holders_.find(id); h != holders_.end()) {
+    affected = std::move(h->second);
+    holders_.erase(h);
   }
   std::sort(affected.begin(), affected.end());
+  affected.erase(std::unique(affected.begin(), affected.end()), affected.end());
+  for (int64_t other : affected) {
+    auto held = lists_.find(other);
+    if (held == lists_.end()) continue;  // not reached: a holder has a list
+    Neighbours& l = held->second;
+    account(scale(other), -1);
+    l.erase(std::remove_if(l.begin(), l.end(), [id](const auto& e) { return e.first == id; }),
+            l.end());
+    account(scale(other), +1);
+  }
   return affected;
 }
 

@@ -90,13 +90,17 @@ class NeighbourScales {
   // other whose k nearest it joins. Returns the ids whose lists changed, `id` first.
   std::vector<int64_t> insert(int64_t id, const Neighbours& scored);
   // Forgets a shape. Returns the others whose lists held it, in increasing id: their lists lost
-  // an entry and should be recomputed (set()) by the caller.
+  // an entry and should be recomputed (set()) by the caller. Costs the size of those lists, not
+  // of the collection (each shape knows whose lists hold it).
   std::vector<int64_t> erase(int64_t id);
 
  private:
   void account(double scale, int sign);
+  void link(int64_t held, int64_t holder);    // holder's list now holds `held`
+  void unlink(int64_t held, int64_t holder);  // no longer
   int k_;
   std::unordered_map<int64_t, Neighbours> lists_;
+  std::unordered_map<int64_t, std::vector<int64_t>> holders_;  // id → shapes whose lists hold it
   double sum_ = 0;
   int64_t count_ = 0;
 };
