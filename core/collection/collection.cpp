@@ -497,13 +497,25 @@ QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int 
     for (const Candidate& c : scored) pyramid.push_back(c.pyramid);
   }
   out.candidates = static_cast<int>(scored.size());
-  auto between = [&](int a, int b) {
-    if (!scaled) return pyramidDistance(*pyramid[a], *pyramid[b], words, p);
-    // H as everywhere else: the pyramid distance less the spectrum part (one pass for both).
-    const PyramidParts ab = pyramidParts(*pyramid[a], *pyramid[b], words, p);
-    return locallyScaled(std::max(0.0, (ab.histograms + ab.spectrum) - ab.spectrum), ab.spectrum,
-                         scale[a], scale[b], mean_scale);
+  // Two candidates' distance, H as everywhere else (the pyramid distance less the spectrum
+  // part). With a finite bound (the diffusion graph's) the χ² may stop once the histogram part
+  // is past what the bound allows; +∞ is then returned: farther than any neighbour.
+  constexpr double kFar = std::numeric_limits<double>::infinity();
+  auto bounded = [&](int a, int b, double bound) {
+    const double spectrum = spectrumPartDistance(*pyramid[a], *pyramid[b], words, p);
+    double h_bound = -1;  // none
+    if (std::isfinite(bound)) {
+      h_bound = scaled ? histogramBound(bound, spectrum, scale[a], scale[b], mean_scale)
+                       : histogramBound(bound, spectrum, 1, 1, 1);
+      if (h_bound < 0) return kFar;
+    }
+    const double h = histogramDistance(*pyramid[a], *pyramid[b], words, p, h_bound);
+    if (h_bound >= 0 && h > h_bound) return kFar;
+    if (!scaled) return h + spectrum;
+    return locallyScaled(std::max(0.0, (h + spectrum) - spectrum), spectrum, scale[a], scale[b],
+                         mean_scale);
   };
+  auto between = [&](int a, int b) { return bounded(a, b, kFar); };
   // Query expansion over the same candidates: with an approximate index it re-ranks the
   // query's own candidates only.
   const size_t near = std::min(static_cast<size_t>(m), scored.size());
@@ -519,22 +531,6 @@ QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int 
   if (diffused > 0 && scored.size() > 1) {
     std::vector<double> d(scored.size());
     for (size_t x = 0; x < scored.size(); ++x) d[x] = scored[x].distance;
-    // The graph reads each candidate's nearest only: a pair's χ² stops once its histogram
-    // part is past what the bound allows (+∞ is then returned: farther than any neighbour).
-    auto bounded = [&](int a, int b, double bound) {
-      if (!std::isfinite(bound)) return between(a, b);
-      const double spectrum = spectrumPartDistance(*pyramid[a], *pyramid[b], words, p);
-      const double h_bound = scaled
-                                 ? histogramBound(bound, spectrum, scale[a], scale[b], mean_scale)
-                                 : histogramBound(bound, spectrum, 1, 1, 1);
-      constexpr double kFar = std::numeric_limits<double>::infinity();
-      if (h_bound < 0) return kFar;
-      const double h = histogramDistance(*pyramid[a], *pyramid[b], words, p, h_bound);
-      if (h > h_bound) return kFar;
-      if (!scaled) return h + spectrum;
-      return locallyScaled(std::max(0.0, (h + spectrum) - spectrum), spectrum, scale[a], scale[b],
-                           mean_scale);
-    };
     // The pool is the nearest `pool` candidates (sorted first above): the pairs that the
     // stored nearest-others lists join are asked first, so that the bounds tighten early.
     std::vector<std::pair<int, int>> first;

@@ -78,8 +78,9 @@ std::vector<double> diffuseScores(const std::vector<double>& distances,
     return distances[x] < distances[y] || (distances[x] == distances[y] && x < y);
   });
   pool.resize(p);
-  // Each node's k smallest distances so far, a max-heap (node 0 the query): rankingScores
-  // reads a node's k nearest only, so a pair beyond both nodes' k-th is never read.
+  // Each candidate node's k smallest distances so far, a max-heap (node 0, the query, bounds
+  // no pair: its distances are given): rankingScores reads a node's k nearest only, so a pair
+  // beyond both nodes' k-th is never read.
   const int k = std::min(options.neighbours, p);
   std::vector<std::vector<double>> nearest(p + 1);
   auto offer = [&](int node, double v) {
@@ -102,7 +103,6 @@ std::vector<double> diffuseScores(const std::vector<double>& distances,
   for (int i = 0; i < p; ++i) {
     L(0, i + 1) = L(i + 1, 0) = distances[pool[i]];
     L(i + 1, i + 1) = 0;
-    offer(0, distances[pool[i]]);
     offer(i + 1, distances[pool[i]]);
   }
   // Pool positions i < j, each pair asked once: the hinted pairs first.
