@@ -10,10 +10,13 @@
 //      shapes, each open in a process of its own: building the index (no file), loading the
 //      saved one, and after --deletes deletes and --inserts inserts followed by a kill -9 or
 //      a clean close.
+//   --keep-db PATH: the store (and its index file) at PATH, kept after the run; a later run
+//      with the same PATH and --total reuses it and goes straight to 4 (the reply's own
+//      seconds, printed beside each by-id line, separate the server's work from the wait).
 // Usage: shape-bench-service DATASET [--jobs 2] [--total 100000] [--queries 1000]
 //        [--mesh-queries 200] [--index auto|kdtree|kmeans] [--checks N] [--candidates N]
-//        [--expand M] [--diffuse N] [--local-scale N] [--descriptor D] [--restart [--deletes 1000]
-//        [--inserts 1000] [--keep-db PATH]]
+//        [--expand M] [--diffuse N] [--local-scale N] [--descriptor D] [--keep-db PATH]
+//        [--restart [--deletes 1000] [--inserts 1000]]
 #include <grpcpp/grpcpp.h>
 #include <signal.h>
 #include <spawn.h>
@@ -99,9 +102,9 @@ Latency summarize(std::vector<double> ms) {
 void queryLatencies(Served& s, const std::vector<int64_t>& ids,
                     const std::vector<std::string>& meshes, int queries, int mesh_queries,
                     const std::string& label) {
-  std::vector<double> by_id, by_mesh;
-  int candidates = 0;
-  // One top-10 query; its milliseconds go to *ms, its candidate count to `candidates`.
+  std::vector<double> by_id, by_mesh, server_ms;
+  std::vector<int> scored;  // per query by id
+  // One top-10 query; its milliseconds go to *ms, its candidate count to `scored`.
   auto timed = [&](shape::v1::QueryRequest req, std::vector<double>* ms) {
     req.set_top_k(10);
     shape::v1::QueryReply r;
@@ -110,12 +113,15 @@ void queryLatencies(Served& s, const std::vector<int64_t>& ids,
     const grpc::Status st = s.stub->Query(c.get(), req, &r);
     ms->push_back(w.lap() * 1000);
     if (!st.ok()) std::cerr << "query failed: " << st.error_message() << "\n";
-    return r.candidates();
+    if (ms == &by_id) {
+      scored.push_back(r.candidates());
+      server_ms.push_back(r.seconds() * 1000);
+    }
   };
   for (int q = 0; q < queries; ++q) {
     shape::v1::QueryRequest req;
     req.set_id(ids[(q * 7919) % ids.size()]);
-    candidates = timed(req, &by_id);
+    timed(req, &by_id);
   }
   for (int q = 0; q < mesh_queries; ++q) {
     shape::v1::QueryRequest req;
@@ -123,10 +129,23 @@ void queryLatencies(Served& s, const std::vector<int64_t>& ids,
     req.set_format("");
     timed(req, &by_mesh);
   }
-  const Latency a = summarize(by_id), b = summarize(by_mesh);
+  const Latency a = summarize(by_id), b = summarize(by_mesh), in = summarize(server_ms);
+  std::vector<int> sorted = scored;
+  std::sort(sorted.begin(), sorted.end());
+  // What the slowest 1 % scored, against the median query: is the tail more work or a wait?
+  double tail_scored = 0;
+  int tail = 0;
+  for (size_t q = 0; q < by_id.size(); ++q)
+    if (by_id[q] >= a.p99) tail_scored += scored[q], ++tail;
   std::printf(
-      "%-28s by id   p50 %7.2f ms  p99 %7.2f ms  mean %7.2f ms  (%d queries, %d scored exactly)\n",
-      label.c_str(), a.p50, a.p99, a.mean, queries, candidates);
+      "%-28s by id   p50 %7.2f ms  p99 %7.2f ms  mean %7.2f ms  (%d queries, %d scored exactly "
+      "at the median)\n",
+      label.c_str(), a.p50, a.p99, a.mean, queries, sorted.empty() ? 0 : sorted[sorted.size() / 2]);
+  if (queries > 0)
+    std::printf(
+        "%-28s by id   in the server p50 %5.2f ms  p99 %5.2f ms; the slowest 1 %% scored %.0f "
+        "exactly on average\n",
+        label.c_str(), in.p50, in.p99, tail ? tail_scored / tail : 0.0);
   std::printf("%-28s by mesh p50 %7.2f ms  p99 %7.2f ms  mean %7.2f ms  (%d queries)\n",
               label.c_str(), b.p50, b.p99, b.mean, mesh_queries);
 }
@@ -400,7 +419,7 @@ int main(int argc, char** argv) {
                  " [--mesh-queries 200] [--index auto|kdtree|kmeans] [--checks N] [--candidates N] "
                  "[--expand M] [--diffuse N] [--local-scale N]\n"
                  "       [--descriptor sgws|sgws+sihks|...] [--vocab WORDS]\n"
-                 "       [--restart [--deletes 1000] [--inserts 1000] [--keep-db PATH]]\n";
+                 "       [--keep-db PATH] [--restart [--deletes 1000] [--inserts 1000]]\n";
     return 2;
   }
   const std::string dataset = argv[1];
@@ -472,14 +491,28 @@ int main(int argc, char** argv) {
     if (restart) return restartBench(dataset, total, deletes, inserts, keep_db, options, forward);
     const shape::Dataset ds = shape::readDataset(dataset);
     const fs::path dir = fs::temp_directory_path() / ("shape-bench-" + std::to_string(getpid()));
-    fs::create_directories(dir);
-    const std::string db = (dir / "bench.db").string();
+    if (keep_db.empty()) fs::create_directories(dir);
+    const std::string db = keep_db.empty() ? (dir / "bench.db").string() : keep_db;
     std::vector<std::string> meshes;
     for (const auto& item : ds.items)
       meshes.push_back(shape::readFileBytes(item.path, "mesh file"));
     std::vector<int64_t> ids(ds.items.size());
     std::printf("machine: %u hardware threads\n", std::thread::hardware_concurrency());
-    {
+    // --keep-db: a store that already holds `total` shapes is reused as it is (phases 1-2
+    // skipped; the data set's shapes are its first ids), so repeated runs of phase 4 start
+    // in seconds once the index file has been saved.
+    const bool reuse = !keep_db.empty() && fs::exists(db);
+    if (reuse) {
+      int64_t stored = 0;
+      const auto first = shape::Store(db).listShapes(0, static_cast<int>(ids.size()), "", &stored);
+      if (stored != total || first.size() != ids.size())
+        throw shape::Error(shape::ErrorCode::kInvalidArgument,
+                           db + " holds " + std::to_string(stored) + " shapes, not --total " +
+                               std::to_string(total) + ": remove it or pass --total " +
+                               std::to_string(stored));
+      for (size_t i = 0; i < ids.size(); ++i) ids[i] = first[i].id;
+      std::printf("reusing %s (%lld shapes)\n", db.c_str(), static_cast<long long>(stored));
+    } else {
       Served s(db, options);
       // 1. Bulk ingest through gRPC, `jobs` client streams.
       std::atomic<size_t> next{0};
@@ -523,8 +556,10 @@ int main(int argc, char** argv) {
     if (total > static_cast<int>(ds.items.size())) {
       // 3. Synthetic pyramids: mixtures of two real ones with multiplicative noise.
       shape::Stopwatch w;
-      addSynthetic(db, total - static_cast<int>(ds.items.size()), 1, "synthetic-");
-      std::printf("inserted synthetic pyramids up to %d: %.1f s\n", total, w.lap());
+      if (!reuse) {
+        addSynthetic(db, total - static_cast<int>(ds.items.size()), 1, "synthetic-");
+        std::printf("inserted synthetic pyramids up to %d: %.1f s\n", total, w.lap());
+      }
       Served s(db, options);
       std::printf("reopen (load %d pyramids, build %s index): %.1f s\n", total,
                   s.collection->stats().index.c_str(), w.lap());
@@ -558,7 +593,7 @@ int main(int argc, char** argv) {
                   s.collection->stats().index.c_str(),
                   static_cast<long long>(s.collection->stats().indexed));
     }
-    fs::remove_all(dir);
+    if (keep_db.empty()) fs::remove_all(dir);
     return 0;
   } catch (const shape::Error& e) {
     std::cerr << "error (" << shape::errorCodeName(e.code()) << "): " << e.what() << "\n";
