@@ -498,9 +498,9 @@ int main(int argc, char** argv) {
       meshes.push_back(shape::readFileBytes(item.path, "mesh file"));
     std::vector<int64_t> ids(ds.items.size());
     std::printf("machine: %u hardware threads\n", std::thread::hardware_concurrency());
-    // --keep-db: a store that already holds `total` shapes is reused as it is (phases 1-2
-    // skipped; the data set's shapes are its first ids), so repeated runs of phase 4 start
-    // in seconds once the index file has been saved.
+    // --keep-db: an existing store is reused as it is (phases 1-3 skipped; the data set's
+    // shapes are its first ids) and must hold `total` shapes, so repeated runs of phase 4
+    // start in seconds once the index file has been saved.
     const bool reuse = !keep_db.empty() && fs::exists(db);
     if (reuse) {
       int64_t stored = 0;
@@ -510,6 +510,11 @@ int main(int argc, char** argv) {
                            db + " holds " + std::to_string(stored) + " shapes, not --total " +
                                std::to_string(total) + ": remove it or pass --total " +
                                std::to_string(stored));
+      if (total <= static_cast<int>(ids.size()))
+        throw shape::Error(shape::ErrorCode::kInvalidArgument,
+                           "a reused store is measured at --total, which must exceed the data "
+                           "set's " +
+                               std::to_string(ids.size()) + " shapes");
       for (size_t i = 0; i < ids.size(); ++i) ids[i] = first[i].id;
       std::printf("reusing %s (%lld shapes)\n", db.c_str(), static_cast<long long>(stored));
     } else {
