@@ -104,7 +104,7 @@ void queryLatencies(Served& s, const std::vector<int64_t>& ids,
                     const std::string& label) {
   std::vector<double> by_id, by_mesh, server_ms;
   std::vector<int> scored;  // per query by id
-  // One top-10 query; its milliseconds go to *ms, its candidate count to `scored`.
+  // One top-10 query; its milliseconds go to *ms.
   auto timed = [&](shape::v1::QueryRequest req, std::vector<double>* ms) {
     req.set_top_k(10);
     shape::v1::QueryReply r;
@@ -113,15 +113,14 @@ void queryLatencies(Served& s, const std::vector<int64_t>& ids,
     const grpc::Status st = s.stub->Query(c.get(), req, &r);
     ms->push_back(w.lap() * 1000);
     if (!st.ok()) std::cerr << "query failed: " << st.error_message() << "\n";
-    if (ms == &by_id) {
-      scored.push_back(r.candidates());
-      server_ms.push_back(r.seconds() * 1000);
-    }
+    return r;
   };
   for (int q = 0; q < queries; ++q) {
     shape::v1::QueryRequest req;
     req.set_id(ids[(q * 7919) % ids.size()]);
-    timed(req, &by_id);
+    const shape::v1::QueryReply r = timed(req, &by_id);
+    scored.push_back(r.candidates());
+    server_ms.push_back(r.seconds() * 1000);
   }
   for (int q = 0; q < mesh_queries; ++q) {
     shape::v1::QueryRequest req;
@@ -131,7 +130,7 @@ void queryLatencies(Served& s, const std::vector<int64_t>& ids,
   }
   const Latency a = summarize(by_id), b = summarize(by_mesh), in = summarize(server_ms);
   std::vector<int> sorted = scored;
-  std::sort(sorted.begin(), sorted.end());
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
   // What the slowest 1 % scored, against the median query: is the tail more work or a wait?
   double tail_scored = 0;
   int tail = 0;

@@ -38,9 +38,6 @@ TEST(LocalScale, ScaledDistanceIsTheHistogramPartInBothScalesUnitsPlusTheSpectru
   EXPECT_DOUBLE_EQ(meanScale(scales), 3);
 }
 
-// Points on a line: a dense class A and a sparse class B. B's query at 1.5 is nearer A's edge
-// (1.2) than its own class (1.5), but in units of each shape's distance to its 2nd nearest,
-// B's member at 3.0 comes first.
 // histogramBound: a histogram part above it always scales past the bound, and one just
 // inside the bound's own histogram part stays within it (the margin is small).
 TEST(LocalScale, AHistogramPartAboveItsBoundScalesPastTheBound) {
@@ -68,6 +65,9 @@ TEST(LocalScale, AHistogramPartAboveItsBoundScalesPastTheBound) {
             std::numeric_limits<double>::infinity());
 }
 
+// Points on a line: a dense class A and a sparse class B. B's query at 1.5 is nearer A's edge
+// (1.2) than its own class (1.5), but in units of each shape's distance to its 2nd nearest,
+// B's member at 3.0 comes first.
 TEST(LocalScale, ADenseClassNoLongerCrowdsTheNearestOfASparseOnesMember) {
   const std::vector<double> x{0.0, 0.1, 0.2, 0.3, 1.5, 3.0, 4.5};
   const int N = static_cast<int>(x.size());
