@@ -2,7 +2,8 @@
 # util -> mesh -> spectral -> descriptors -> bof -> fsg -> retrieval -> store, index -> collection;
 # correspondence (dense maps) sits on fsg and retrieval's data sets, beside store and index.
 
-add_library(shape_util util/error.cpp util/file.cpp util/cancel.cpp util/allocator.cpp)
+add_library(shape_util util/error.cpp util/file.cpp util/cancel.cpp util/allocator.cpp
+            util/huge_pages.cpp)
 target_include_directories(shape_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 shape_warnings(shape_util)
 
@@ -91,7 +92,8 @@ add_library(shape_store store/store.cpp)
 target_link_libraries(shape_store PUBLIC shape_retrieval PRIVATE SQLite::SQLite3)
 shape_warnings(shape_store)
 
-add_library(shape_index index/index.cpp index/flann_index.cpp index/spectrum_probe.cpp)
+add_library(shape_index index/index.cpp index/flann_index.cpp index/spectrum_probe.cpp
+            index/row_store.cpp)
 target_link_libraries(shape_index PUBLIC shape_bof PRIVATE flann::flann_cpp)
 shape_warnings(shape_index)
 # FLANN's headers trip -Wall/-Wpedantic under g++ 12; they are private to one file.

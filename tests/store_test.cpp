@@ -5,15 +5,18 @@
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
+#include <cstdio>
 #include <fstream>
 #include <random>
 #include <set>
 
 #include "index/chi2_distance.h"
 #include "index/index.h"
+#include "index/row_store.h"
 #include "index/spectrum_probe.h"
 #include "test_util.h"
 #include "util/error.h"
+#include "util/huge_pages.h"
 
 namespace shape {
 namespace {
@@ -337,6 +340,96 @@ TEST(SpectrumProbe, NearestByTheFirstTermsAcrossPutsReplacementsAndErasures) {
   probe.erase(99);
   EXPECT_EQ(probe.nearest(q, 5, 0), (std::vector<int64_t>{30}));
   EXPECT_TRUE(probe.nearest(q, 0, 0).empty());
+}
+
+// Rows keep their address and values while others come and go; a released row is the next
+// one handed out, and the blocks grow past the first as rows are added.
+TEST(RowStore, RowsStayPutAndReleasedOnesAreReused) {
+  const Eigen::Index length = 773;  // an odd length: rows are not a power of two apart
+  RowStore store(length);
+  std::vector<const double*> rows;
+  auto values = [&](int i) -> Eigen::VectorXd {
+    return Eigen::VectorXd::LinSpaced(length, i, i + 1.0);  // row i: i .. i+1
+  };
+  for (int i = 0; i < 3000; ++i) rows.push_back(store.put(values(i).data()));  // 18 MB
+  EXPECT_EQ(store.rows(), 3000u);
+  EXPECT_GE(store.bytes(), 3000u * length * sizeof(double));
+  EXPECT_LT(store.bytes(), 2 * 3000u * length * sizeof(double) + (size_t{64} << 20));
+  for (int i = 0; i < 3000; i += 7)
+    ASSERT_EQ(Eigen::Map<const Eigen::VectorXd>(rows[i], length), values(i)) << "row " << i;
+  std::set<const double*> distinct(rows.begin(), rows.end());
+  EXPECT_EQ(distinct.size(), rows.size());
+  store.release(rows[10]);
+  EXPECT_EQ(store.rows(), 2999u);
+  const Eigen::VectorXd other = values(-5);
+  const double* again = store.put(other.data());
+  EXPECT_EQ(again, rows[10]);
+  EXPECT_EQ(Eigen::Map<const Eigen::VectorXd>(again, length), other);
+  EXPECT_EQ(Eigen::Map<const Eigen::VectorXd>(rows[11], length), values(11));  // untouched
+  EXPECT_EQ(store.rows(), 3000u);
+}
+
+// A block of 2 MiB or more is its own mapping, 2 MiB aligned, marked for huge pages (the "hg"
+// flag of its mapping in /proc/self/smaps) where the kernel has transparent huge pages.
+TEST(HugePages, LargeBlocksAreAlignedAndMarkedForHugePages) {
+  const size_t bytes = 5 * kHugePageBytes + 12345;
+  ASSERT_TRUE(mapsOwnBlock(bytes));
+  ASSERT_FALSE(mapsOwnBlock(kHugePageBytes - 1));
+  auto* block = static_cast<unsigned char*>(allocateBulk(bytes));
+  EXPECT_EQ(reinterpret_cast<uintptr_t>(block) % kHugePageBytes, 0u);
+  for (size_t i = 0; i < bytes; i += 4096) block[i] = static_cast<unsigned char>(i >> 12);
+  block[bytes - 1] = 7;
+  for (size_t i = 0; i < bytes; i += 4096) ASSERT_EQ(block[i], static_cast<unsigned char>(i >> 12));
+  bool marked = false, found = false;
+  {
+    std::ifstream smaps("/proc/self/smaps");
+    std::string line;
+    bool inside = false;
+    const auto start = reinterpret_cast<uintptr_t>(block);
+    while (std::getline(smaps, line)) {
+      uintptr_t lo = 0, hi = 0;
+      if (std::sscanf(line.c_str(), "%lx-%lx ", &lo, &hi) == 2 && line.find('-') < 17) {
+        inside = lo <= start && start < hi;
+        found = found || inside;
+      } else if (inside && line.rfind("VmFlags:", 0) == 0) {
+        marked = line.find(" hg") != std::string::npos;
+      }
+    }
+  }
+  auto* small = static_cast<unsigned char*>(allocateBulk(1000));
+  EXPECT_EQ(reinterpret_cast<uintptr_t>(small) % 64, 0u);
+  small[999] = 1;
+  freeBulk(small, 1000);
+  freeBulk(block, bytes);
+  EXPECT_TRUE(found) << "the block is not a mapping of its own";
+  if (!std::ifstream("/sys/kernel/mm/transparent_hugepage/enabled"))
+    GTEST_SKIP() << "this kernel has no transparent huge pages";
+  EXPECT_TRUE(marked) << "the block's mapping lacks MADV_HUGEPAGE";
+}
+
+// An index holds vectors of its layout only: a shorter or longer one is refused with
+// kInvalidArgument, and the shapes it already holds stay as they were.
+TEST(Index, AVectorThatDoesNotFitTheLayoutIsRefused) {
+  PyramidOptions p;
+  p.levels = 1;
+  p.distance = HistogramDistance::kChi2;
+  const int words = 8;
+  auto data = clusteredPyramids(50, words, 1, 3);
+  const auto index = buildIndex(data, words, p, IndexOptions{});
+  const Eigen::VectorXd before = *index->pyramid(data[3].first);
+  for (const Eigen::Index length : {Eigen::Index{0}, Eigen::Index{23}, Eigen::Index{25}}) {
+    try {
+      index->add(data[3].first, Eigen::VectorXd::Ones(length));
+      ADD_FAILURE() << "a vector of " << length << " was taken";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument);
+    }
+  }
+  EXPECT_EQ(index->size(), 50);
+  EXPECT_EQ(*index->pyramid(data[3].first), before);
+  index->add(data[3].first, data[4].second);  // a replacement that fits
+  EXPECT_EQ(*index->pyramid(data[3].first), data[4].second);
+  EXPECT_EQ(index->size(), 50);
 }
 
 TEST(Index, ApproximateSearchScoresTheShapesNearestByTheSpectrumChannel) {

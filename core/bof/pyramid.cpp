@@ -78,7 +78,7 @@ namespace {
 // of b's two orientations; the reversed one is read in place, partition by partition.
 // With bound > 0 (χ²): a value above `bound` may be a partial sum (each orientation's sums
 // stop once they pass it; the smaller orientation is exact whenever it is at most `bound`).
-double levelDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int K, int l, int offset,
+double levelDistance(const PyramidRef& a, const PyramidRef& b, int K, int l, int offset,
                      HistogramDistance metric, double bound = 0) {
   const int P = 1 << l;
   const auto al = a.segment(static_cast<Eigen::Index>(offset) * K, P * K);
@@ -107,7 +107,7 @@ double levelDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int K, 
   return std::min(d, r);
 }
 
-void checkLayout(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+void checkLayout(const PyramidRef& a, const PyramidRef& b, int words,
                  const PyramidOptions& options) {
   if (a.size() != vectorLength(words, options) || b.size() != a.size())
     throw Error(ErrorCode::kInvalidArgument, "pyramid vectors do not match the options' layout");
@@ -115,7 +115,7 @@ void checkLayout(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
 
 }  // namespace
 
-std::vector<double> levelDistances(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+std::vector<double> levelDistances(const PyramidRef& a, const PyramidRef& b, int words,
                                    const PyramidOptions& options) {
   checkLayout(a, b, words, options);
   std::vector<double> B(options.levels + 1);
@@ -124,7 +124,7 @@ std::vector<double> levelDistances(const Eigen::VectorXd& a, const Eigen::Vector
   return B;
 }
 
-double pyramidDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+double pyramidDistance(const PyramidRef& a, const PyramidRef& b, int words,
                        const PyramidOptions& options) {
   const PyramidParts parts = pyramidParts(a, b, words, options);
   return parts.histograms + parts.spectrum;
@@ -133,7 +133,7 @@ double pyramidDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int w
 namespace {
 
 // The combined level distances; bound as in histogramDistance (0 = none).
-double combinedLevels(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+double combinedLevels(const PyramidRef& a, const PyramidRef& b, int words,
                       const PyramidOptions& options, double bound) {
   const int L = options.levels;
   if (options.distance != HistogramDistance::kChi2 || options.combine == Combine::kSpm) bound = 0;
@@ -166,14 +166,14 @@ double combinedLevels(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int wo
 
 }  // namespace
 
-double histogramDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+double histogramDistance(const PyramidRef& a, const PyramidRef& b, int words,
                          const PyramidOptions& options, double bound) {
   checkLayout(a, b, words, options);
   // A bound of exactly 0 still stops at the first positive partial sum.
   return combinedLevels(a, b, words, options, bound < 0 ? 0 : std::max(bound, 1e-300));
 }
 
-PyramidParts pyramidParts(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+PyramidParts pyramidParts(const PyramidRef& a, const PyramidRef& b, int words,
                           const PyramidOptions& options) {
   checkLayout(a, b, words, options);
   const double d = combinedLevels(a, b, words, options, 0);
@@ -186,7 +186,7 @@ PyramidParts pyramidParts(const Eigen::VectorXd& a, const Eigen::VectorXd& b, in
   return parts;
 }
 
-double spectrumPartDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+double spectrumPartDistance(const PyramidRef& a, const PyramidRef& b, int words,
                             const PyramidOptions& options) {
   checkLayout(a, b, words, options);
   if (options.spectrum <= 0) return 0;

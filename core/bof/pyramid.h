@@ -34,6 +34,9 @@ int pyramidLength(int words, int levels);
 // A shape's whole vector: the pyramid, then the spectrum channel's entries when it has one.
 int vectorLength(int words, const PyramidOptions& options);
 
+// A shape's vector wherever it is kept: an Eigen::VectorXd or an index's row (no copy).
+using PyramidRef = Eigen::Ref<const Eigen::VectorXd>;
+
 // Builds the pyramid of one shape from its #V by words codes and φ_2 (#V). Vertices are
 // ranked by φ_2 (ties by index); the rank interval [r, r+1) of each vertex is spread over
 // the partitions it overlaps in proportion, so partitions hold exactly #V / 2^l vertices and
@@ -46,15 +49,15 @@ Eigen::VectorXd buildPyramid(const Eigen::MatrixXd& codes, const Eigen::VectorXd
 
 // B_l for l = 0..levels: the chosen metric between level l of a and b, the smaller of the two
 // orientations of b's partitions (level 0 has one).
-std::vector<double> levelDistances(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+std::vector<double> levelDistances(const PyramidRef& a, const PyramidRef& b, int words,
                                    const PyramidOptions& options);
 
 // The spectrum channel's distance (bof/spectrum_channel.h; 0 without one).
-double spectrumPartDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+double spectrumPartDistance(const PyramidRef& a, const PyramidRef& b, int words,
                             const PyramidOptions& options);
 
 // The combined distance of levelDistances(), plus spectrumPartDistance().
-double pyramidDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+double pyramidDistance(const PyramidRef& a, const PyramidRef& b, int words,
                        const PyramidOptions& options);
 
 // pyramidDistance in its two parts, in one pass: it is histograms + spectrum.
@@ -62,14 +65,14 @@ struct PyramidParts {
   double histograms = 0;  // the combined level distances
   double spectrum = 0;    // spectrumPartDistance()
 };
-PyramidParts pyramidParts(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+PyramidParts pyramidParts(const PyramidRef& a, const PyramidRef& b, int words,
                           const PyramidOptions& options);
 
 // PyramidParts::histograms alone. With bound ≥ 0 it may stop once it knows the value exceeds
 // `bound` (χ² summed level by level; other metrics and the spm combination always finish)
 // and then returns a partial sum above `bound`; a value at most `bound` is the exact one,
 // bit for bit.
-double histogramDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int words,
+double histogramDistance(const PyramidRef& a, const PyramidRef& b, int words,
                          const PyramidOptions& options, double bound = -1);
 
 // N by N distances between pyramid vectors (symmetric, zero diagonal), rows in parallel; with

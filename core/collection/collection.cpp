@@ -228,7 +228,7 @@ void Collection::saveIndexQuietly() {
   }
 }
 
-Neighbours Collection::histogramDistances(const PyramidIndex& index, const Eigen::VectorXd& pyramid,
+Neighbours Collection::histogramDistances(const PyramidIndex& index, const PyramidRef& pyramid,
                                           int64_t exclude) const {
   SearchParams params;
   const int k = std::max(options_.pipeline.local_scale, 1);
@@ -397,7 +397,7 @@ IngestResult Collection::ingest(const IngestInput& in, const Cancellation& cance
   return out;
 }
 
-QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int top_k,
+QueryResult Collection::rank(const PyramidRef& query, int64_t exclude, int top_k,
                              bool exact) const {
   Stopwatch watch;
   QueryResult out;
@@ -418,7 +418,7 @@ QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int 
   // the scored shapes (all of them below exact_below, as the evaluation's row).
   const bool scaled = scales_.k() > 0;
   const double mean_scale = scales_.mean();
-  std::vector<const Eigen::VectorXd*> pyramid;
+  std::vector<const PyramidView*> pyramid;
   std::vector<double> scale;
   if (scaled) {
     // Each candidate's histogram and spectrum parts, then its scaled distance.
@@ -463,7 +463,7 @@ QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int 
           expanded[x] = 1;
           for (const auto& [id, unused] : scales_.list(scored[x].id)) {
             if (id == exclude || !seen.insert(id).second) continue;
-            const Eigen::VectorXd* v = index_->pyramid(id);
+            const PyramidView* v = index_->pyramid(id);
             if (!v) continue;
             const PyramidParts qv = pyramidParts(query, *v, words, p);
             scored.push_back({id, qv.histograms + qv.spectrum, v, qv.spectrum});
@@ -482,7 +482,7 @@ QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int 
     const size_t first = std::min(order.size(), static_cast<size_t>(params.sorted));
     std::partial_sort(order.begin(), order.begin() + static_cast<long>(first), order.end(), nearer);
     std::vector<Candidate> sorted(scored.size());
-    std::vector<const Eigen::VectorXd*> sorted_pyramid(scored.size());
+    std::vector<const PyramidView*> sorted_pyramid(scored.size());
     std::vector<double> sorted_scale(scored.size());
     for (size_t r = 0; r < order.size(); ++r) {
       sorted[r] = scored[order[r]];
@@ -548,7 +548,7 @@ QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int 
     for (size_t x = 0; x < scored.size(); ++x) scored[x].distance = s[x];
   }
   // The nearest shapes keep their own pyramids for the per-level distances.
-  std::vector<const Eigen::VectorXd*> nearest(pyramid.begin(), pyramid.begin() + near);
+  std::vector<const PyramidView*> nearest(pyramid.begin(), pyramid.begin() + near);
   std::vector<size_t> order(scored.size());
   for (size_t x = 0; x < order.size(); ++x) order[x] = x;
   const size_t k = std::min<size_t>(static_cast<size_t>(top_k), scored.size());
@@ -559,10 +559,10 @@ QueryResult Collection::rank(const Eigen::VectorXd& query, int64_t exclude, int 
       });
   for (size_t r = 0; r < k; ++r) {
     const Candidate& c = scored[order[r]];
-    const Eigen::VectorXd& v = *pyramid[order[r]];
+    const PyramidView& v = *pyramid[order[r]];
     std::vector<double> levels = levelDistances(query, v, words, p);
     double spectrum = spectrumPartDistance(query, v, words, p);
-    for (const Eigen::VectorXd* n : nearest) {
+    for (const PyramidView* n : nearest) {
       const std::vector<double> more = levelDistances(*n, v, words, p);
       for (size_t l = 0; l < levels.size(); ++l) levels[l] += more[l];
       spectrum += spectrumPartDistance(*n, v, words, p);
@@ -582,7 +582,7 @@ QueryResult Collection::queryById(int64_t id, int top_k, bool exact) {
   checkTopK(top_k);
   Stopwatch watch;
   std::shared_lock<std::shared_mutex> lock(state_);
-  const Eigen::VectorXd* pyramid = active_ ? index_->pyramid(id) : nullptr;
+  const PyramidView* pyramid = active_ ? index_->pyramid(id) : nullptr;
   if (!pyramid) {
     lock.unlock();
     store_->getShape(id, false);  // throws kNotFound for an unknown id
@@ -658,7 +658,7 @@ void Collection::remove(int64_t id) {
         {
           std::shared_lock<std::shared_mutex> state(state_);
           for (int64_t a : affected)
-            if (const Eigen::VectorXd* v = index_->pyramid(a))
+            if (const PyramidView* v = index_->pyramid(a))
               lists.emplace_back(a, scales_.nearestOf(a, histogramDistances(*index_, *v, a)));
         }
         {

@@ -206,10 +206,10 @@ class Collection {
   void indexChanged();
   // Removes index temporary files left by a killed process.
   void removeStaleTemporaries() const;
-  QueryResult rank(const Eigen::VectorXd& query, int64_t exclude, int top_k, bool exact) const;
+  QueryResult rank(const PyramidRef& query, int64_t exclude, int top_k, bool exact) const;
   // (id, histogram distance) of the shapes a search for `pyramid` scores in `index`, `exclude`
   // left out: exact below the index's exact_below, else the index's candidates.
-  Neighbours histogramDistances(const PyramidIndex& index, const Eigen::VectorXd& pyramid,
+  Neighbours histogramDistances(const PyramidIndex& index, const PyramidRef& pyramid,
                                 int64_t exclude) const;
   // Stores lists under the active vocabulary; a failure is only logged (they are recomputed
   // on the next start).

@@ -20,6 +20,7 @@
 #include "util/error.h"
 #include "util/file.h"
 #include "util/hash.h"
+#include "util/huge_pages.h"
 
 namespace shape {
 namespace {
@@ -163,7 +164,8 @@ class FlannIndex final : public PyramidIndex {
     for (auto& [id, v] : pyramids) {
       if (v.size() != length)
         throw Error(ErrorCode::kInvalidArgument, "pyramids of different lengths in one index");
-      keep(id, std::move(v));
+      keep(id, v);
+      v = Eigen::VectorXd();  // freed as it goes: the index's row is the copy kept
     }
     Pyramids().swap(pyramids);
   }
@@ -225,7 +227,7 @@ class FlannIndex final : public PyramidIndex {
       float* row = block.data() + p * dim_;
       if (f.points[p].removed)
         std::memcpy(row, f.removed_rows.data() + (removed++) * dim_, dim_ * sizeof(float));
-      else if (const Eigen::VectorXd* v = pyramid(f.points[p].id))
+      else if (const PyramidView* v = pyramid(f.points[p].id))
         fill(row, *v, f.points[p].flipped);
     }
     try {
@@ -266,7 +268,7 @@ class FlannIndex final : public PyramidIndex {
     return true;
   }
 
-  void addPoints(int64_t id, const Eigen::VectorXd&) override { addMany({{id, {}}}); }
+  void addPoints(int64_t id, const PyramidRef&) override { addMany({{id, {}}}); }
 
   void removePoints(int64_t id) override {
     auto it = point_ids_.find(id);
@@ -283,7 +285,7 @@ class FlannIndex final : public PyramidIndex {
     return added_ > built_ || removed_ > points_.size() - removed_;
   }
 
-  std::vector<int64_t> propose(const Eigen::VectorXd& q, int n) const override {
+  std::vector<int64_t> propose(const PyramidRef& q, int n) const override {
     std::vector<int64_t> out;
     const int64_t live = static_cast<int64_t>(point_ids_.size());
     if (n <= 0 || live == 0) return out;
@@ -345,7 +347,7 @@ class FlannIndex final : public PyramidIndex {
 
  private:
   int copies() const { return pyramidOptions().levels > 0 ? 2 : 1; }
-  void fill(float* row, const Eigen::VectorXd& v, bool flipped) const {
+  void fill(float* row, const PyramidRef& v, bool flipped) const {
     Eigen::Map<Eigen::VectorXf>(row, dim_) = indexVector(v, words(), pyramidOptions(), flipped);
   }
   void reset() {
@@ -390,7 +392,7 @@ class FlannIndex final : public PyramidIndex {
   IndexKind kind_;
   IndexOptions options_;
   int dim_ = 0;
-  std::deque<std::vector<float>> blocks_;
+  std::deque<std::vector<float, BulkAllocator<float>>> blocks_;  // in huge pages
   std::unique_ptr<flann::NNIndex<Dist>> index_;
   std::vector<Point> points_;                                   // FLANN point id -> shape
   std::vector<const float*> rows_;                              // FLANN point id -> its vector

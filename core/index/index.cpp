@@ -26,7 +26,7 @@ IndexKind chooseIndexKind(int64_t n, const IndexOptions& options) {
   return n < options.exact_below ? IndexKind::kExact : IndexKind::kKMeans;
 }
 
-Eigen::VectorXf indexVector(const Eigen::VectorXd& pyramid, int words, const PyramidOptions& p,
+Eigen::VectorXf indexVector(const PyramidRef& pyramid, int words, const PyramidOptions& p,
                             bool flipped) {
   // The partitions only: the spectrum channel (an L1 term) is left to the exact re-rank.
   const int length = pyramidLength(words, p.levels);
@@ -49,19 +49,29 @@ Eigen::VectorXf indexVector(const Eigen::VectorXd& pyramid, int words, const Pyr
 }
 
 PyramidIndex::PyramidIndex(int words, const PyramidOptions& pyramid)
-    : words_(words), pyramid_(pyramid) {
+    : words_(words), pyramid_(pyramid), rows_(vectorLength(words, pyramid)) {
   if (pyramid.spectrum > 0)
     probe_ = std::make_unique<SpectrumProbe>(pyramidLength(words, pyramid.levels));
 }
 
-void PyramidIndex::keep(int64_t id, Eigen::VectorXd&& pyramid) {
-  if (probe_) probe_->put(id, pyramid);
-  pyramids_[id] = std::move(pyramid);
+void PyramidIndex::keep(int64_t id, const PyramidRef& pyramid) {
+  if (pyramid.size() != rows_.length())
+    throw Error(ErrorCode::kInvalidArgument, "pyramid vectors do not match the options' layout");
+  const double* row = rows_.put(pyramid.data());
+  auto it = pyramids_.find(id);
+  if (it != pyramids_.end()) {
+    rows_.release(it->second.data());
+    pyramids_.erase(it);
+  }
+  const PyramidView& kept = pyramids_.emplace(id, PyramidView(row, rows_.length())).first->second;
+  if (probe_) probe_->put(id, kept);
 }
 
-void PyramidIndex::add(int64_t id, const Eigen::VectorXd& pyramid) {
+void PyramidIndex::add(int64_t id, const PyramidRef& pyramid) {
+  if (pyramid.size() != rows_.length())
+    throw Error(ErrorCode::kInvalidArgument, "pyramid vectors do not match the options' layout");
   remove(id);
-  keep(id, Eigen::VectorXd(pyramid));
+  keep(id, pyramid);
   addPoints(id, pyramid);
 }
 
@@ -70,18 +80,19 @@ void PyramidIndex::remove(int64_t id) {
   if (it == pyramids_.end()) return;
   removePoints(id);
   if (probe_) probe_->erase(id);
+  rows_.release(it->second.data());
   pyramids_.erase(it);
 }
 
-const Eigen::VectorXd* PyramidIndex::pyramid(int64_t id) const {
+const PyramidView* PyramidIndex::pyramid(int64_t id) const {
   auto it = pyramids_.find(id);
   return it == pyramids_.end() ? nullptr : &it->second;
 }
 
-std::vector<Candidate> PyramidIndex::search(const Eigen::VectorXd& query,
+std::vector<Candidate> PyramidIndex::search(const PyramidRef& query,
                                             const SearchParams& params) const {
   std::vector<Candidate> out;
-  auto score = [&](int64_t id, const Eigen::VectorXd& v) {
+  auto score = [&](int64_t id, const PyramidView& v) {
     if (id == params.exclude) return;
     const PyramidParts parts = pyramidParts(query, v, words_, pyramid_);
     out.push_back({id, parts.histograms + parts.spectrum, &v, parts.spectrum});
@@ -100,7 +111,7 @@ std::vector<Candidate> PyramidIndex::search(const Eigen::VectorXd& query,
       ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
     }
     for (int64_t id : ids)
-      if (const Eigen::VectorXd* v = pyramid(id)) score(id, *v);
+      if (const PyramidView* v = pyramid(id)) score(id, *v);
   }
   const size_t k = std::min<size_t>(static_cast<size_t>(std::max(params.sorted, 0)), out.size());
   std::partial_sort(out.begin(), out.begin() + static_cast<long>(k), out.end(),
@@ -121,8 +132,8 @@ class ExactIndex final : public PyramidIndex {
   void save(const std::string&, const std::string&) const override {}
 
  protected:
-  std::vector<int64_t> propose(const Eigen::VectorXd&, int) const override { return {}; }
-  void addPoints(int64_t, const Eigen::VectorXd&) override {}
+  std::vector<int64_t> propose(const PyramidRef&, int) const override { return {}; }
+  void addPoints(int64_t, const PyramidRef&) override {}
   void removePoints(int64_t) override {}
 };
 

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "bof/pyramid.h"
+#include "index/row_store.h"
 #include "index/spectrum_probe.h"
 
 namespace shape {
@@ -45,11 +46,14 @@ struct IndexOptions {
 IndexKind parseIndexKind(const std::string& name);  // auto, exact, kdtree, kmeans
 const char* indexKindName(IndexKind kind);
 
+// A shape's vector as the index keeps it (a row of its RowStore).
+using PyramidView = Eigen::Map<const Eigen::VectorXd>;
+
 struct Candidate {
   int64_t id;
-  double distance;                 // the exact pyramid distance (SPEC §4)
-  const Eigen::VectorXd* pyramid;  // the index's copy, valid until the index next changes
-  double spectrum = 0;             // the spectrum channel's part of `distance`
+  double distance;             // the exact pyramid distance (SPEC §4)
+  const PyramidView* pyramid;  // the index's copy, valid until the index next changes
+  double spectrum = 0;         // the spectrum channel's part of `distance`
 };
 
 struct SearchParams {
@@ -61,7 +65,7 @@ struct SearchParams {
 
 // The vector each shape enters an approximate index as, in the chosen orientation: per-level
 // weights of the combination applied (so the metric adds up like the combined distance).
-Eigen::VectorXf indexVector(const Eigen::VectorXd& pyramid, int words, const PyramidOptions& p,
+Eigen::VectorXf indexVector(const PyramidRef& pyramid, int words, const PyramidOptions& p,
                             bool flipped);
 
 // The index owns the collection's pyramids and ranks them: every kind answers with exact
@@ -73,14 +77,17 @@ class PyramidIndex {
   virtual IndexKind kind() const = 0;
   const char* name() const { return indexKindName(kind()); }
 
-  // Adds a shape's pyramid, or replaces the one it has.
-  void add(int64_t id, const Eigen::VectorXd& pyramid);
+  // Adds a shape's pyramid, or replaces the one it has. Throws Error(kInvalidArgument) for a
+  // vector that does not fit the layout (vectorLength of the words and options).
+  void add(int64_t id, const PyramidRef& pyramid);
   void remove(int64_t id);
   int64_t size() const { return static_cast<int64_t>(pyramids_.size()); }
   // A shape's pyramid, nullptr when the index does not hold it.
-  const Eigen::VectorXd* pyramid(int64_t id) const;
+  const PyramidView* pyramid(int64_t id) const;
   // Every pyramid, by id.
-  const std::map<int64_t, Eigen::VectorXd>& pyramids() const { return pyramids_; }
+  const std::map<int64_t, PyramidView>& pyramids() const { return pyramids_; }
+  // Bytes of the blocks that hold the pyramids.
+  size_t pyramidBytes() const { return rows_.bytes(); }
   int words() const { return words_; }
   const PyramidOptions& pyramidOptions() const { return pyramid_; }
 
@@ -91,7 +98,7 @@ class PyramidIndex {
   // structure proposes and, with a spectrum channel, the params.pool nearest by that channel
   // (index/spectrum_probe.h). Throws Error(kInvalidArgument) for a query that does not fit
   // the layout.
-  std::vector<Candidate> search(const Eigen::VectorXd& query, const SearchParams& params) const;
+  std::vector<Candidate> search(const PyramidRef& query, const SearchParams& params) const;
 
   // Writes the index structure atomically to `path` with a header naming `tag` (the
   // database state it was built from), removed shapes included (openIndex brings the file
@@ -107,17 +114,20 @@ class PyramidIndex {
  protected:
   // Approximate kinds: up to n distinct shape ids near `query` by the structure's own
   // distance. Never called for the exact kind.
-  virtual std::vector<int64_t> propose(const Eigen::VectorXd& query, int n) const = 0;
+  virtual std::vector<int64_t> propose(const PyramidRef& query, int n) const = 0;
   // The structure's part of add and remove (after the pyramid is stored, before it goes).
-  virtual void addPoints(int64_t id, const Eigen::VectorXd& pyramid) = 0;
+  virtual void addPoints(int64_t id, const PyramidRef& pyramid) = 0;
   virtual void removePoints(int64_t id) = 0;
-  // Stores a pyramid without touching the structure (a build fills both at once).
-  void keep(int64_t id, Eigen::VectorXd&& pyramid);
+  // Stores a pyramid without touching the structure (a build fills both at once); throws as
+  // add() does.
+  void keep(int64_t id, const PyramidRef& pyramid);
 
  private:
   int words_;
   PyramidOptions pyramid_;
-  std::map<int64_t, Eigen::VectorXd> pyramids_;
+  // The pyramids in rows_ (bulk blocks in huge pages: util/huge_pages.h), by id.
+  RowStore rows_;
+  std::map<int64_t, PyramidView> pyramids_;
   // With a spectrum channel: the shapes an approximate search also scores exactly.
   std::unique_ptr<SpectrumProbe> probe_;
 };

@@ -8,7 +8,8 @@
 
 namespace shape {
 
-std::array<float, SpectrumProbe::kTerms> SpectrumProbe::terms(const Eigen::VectorXd& v) const {
+std::array<float, SpectrumProbe::kTerms> SpectrumProbe::terms(
+    const Eigen::Ref<const Eigen::VectorXd>& v) const {
   const Eigen::Index available = std::max<Eigen::Index>(0, v.size() - offset_ - 1);
   const double count = v.size() > offset_ ? v[offset_] : 0.0;
   const Eigen::Index n = std::min<Eigen::Index>(
@@ -18,7 +19,7 @@ std::array<float, SpectrumProbe::kTerms> SpectrumProbe::terms(const Eigen::Vecto
   return out;
 }
 
-void SpectrumProbe::put(int64_t id, const Eigen::VectorXd& vector) {
+void SpectrumProbe::put(int64_t id, const Eigen::Ref<const Eigen::VectorXd>& vector) {
   const std::array<float, kTerms> t = terms(vector);
   auto it = slot_.find(id);
   if (it != slot_.end()) {
@@ -44,7 +45,7 @@ void SpectrumProbe::erase(int64_t id) {
   for (auto& c : columns_) c.pop_back();
 }
 
-std::vector<int64_t> SpectrumProbe::nearest(const Eigen::VectorXd& query, int n,
+std::vector<int64_t> SpectrumProbe::nearest(const Eigen::Ref<const Eigen::VectorXd>& query, int n,
                                             int64_t exclude) const {
   std::vector<int64_t> out;
   const size_t N = ids_.size();

@@ -22,16 +22,17 @@ class SpectrumProbe {
   explicit SpectrumProbe(Eigen::Index offset) : offset_(offset) {}
 
   // Adds a shape's terms, or replaces the ones it has; the terms past its count are 0.
-  void put(int64_t id, const Eigen::VectorXd& vector);
+  void put(int64_t id, const Eigen::Ref<const Eigen::VectorXd>& vector);
   void erase(int64_t id);
   size_t size() const { return ids_.size(); }
 
   // Up to n ids nearest to `query` by the L1 distance of the kept terms, `exclude` left out,
   // nearest first (ties by id).
-  std::vector<int64_t> nearest(const Eigen::VectorXd& query, int n, int64_t exclude) const;
+  std::vector<int64_t> nearest(const Eigen::Ref<const Eigen::VectorXd>& query, int n,
+                               int64_t exclude) const;
 
  private:
-  std::array<float, kTerms> terms(const Eigen::VectorXd& vector) const;
+  std::array<float, kTerms> terms(const Eigen::Ref<const Eigen::VectorXd>& vector) const;
 
   Eigen::Index offset_;
   // Term i of every slot's shape, slot by slot: the scan adds one term of all shapes at a
