@@ -15,7 +15,7 @@ constexpr size_t kLargestBlockBytes = size_t{64} << 20;
 }  // namespace
 
 RowStore::RowStore(Eigen::Index length)
-    : length_(std::max<Eigen::Index>(length, 0)), 
+    : length_(std::max<Eigen::Index>(length, 0)),
       stride_(static_cast<size_t>(std::max<Eigen::Index>(length, 1))) {}
 
 RowStore::~RowStore() {
@@ -36,8 +36,7 @@ const double* RowStore::put(const double* values) {
   } else {
     if (blocks_.empty() || used_ == blocks_.back().rows) {
       const size_t row_bytes = stride_ * sizeof(double);
-      const size_t last = blocks_.empty() ? kFirstBlockBytes / 2
-                                          : blocks_.back().rows * row_bytes;
+      const size_t last = blocks_.empty() ? kFirstBlockBytes / 2 : blocks_.back().rows * row_bytes;
       const size_t target = std::min(kLargestBlockBytes, std::max(kFirstBlockBytes, 2 * last));
       const size_t rows = std::max<size_t>(1, target / row_bytes);
       blocks_.push_back({static_cast<double*>(allocateBulk(rows * row_bytes)), rows});
