@@ -409,6 +409,29 @@ int restartBench(const std::string& dataset, int total, int deletes, int inserts
   return 0;
 }
 
+// The process's resident memory from /proc/self/smaps_rollup: all of it, the part in
+// transparent huge pages and the anonymous part in 4 KiB pages (what a reclaiming kernel
+// walks page by page; docs/benchmarks.md). Empty where the file is missing.
+std::string memoryLine() {
+  std::ifstream in("/proc/self/smaps_rollup");
+  std::string key;
+  double kb = 0, rss = -1, anon = 0, huge = 0;
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream fields(line);
+    if (!(fields >> key >> kb)) continue;
+    if (key == "Rss:") rss = kb;
+    if (key == "Anonymous:") anon = kb;
+    if (key == "AnonHugePages:") huge = kb;
+  }
+  if (rss < 0) return "";
+  char out[160];
+  std::snprintf(out, sizeof out,
+                "RSS %.0f MB, %.0f MB of it in huge pages, %.0f MB anonymous in 4 KiB pages",
+                rss / 1024, huge / 1024, (anon - huge) / 1024);
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -569,6 +592,9 @@ int main(int argc, char** argv) {
                   s.collection->stats().index.c_str(), w.lap());
       queryLatencies(s, ids, meshes, queries, mesh_queries,
                      std::to_string(total) + " shapes, " + s.collection->stats().index);
+      const std::string memory = memoryLine();
+      if (!memory.empty())
+        std::printf("memory of this process (server and client): %s\n", memory.c_str());
       // Recall@10 of the served (index + exact re-rank) answers against exact ranking.
       int hits = 0, all = 0;
       for (int q = 0; q < 200; ++q) {

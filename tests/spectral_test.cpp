@@ -6,10 +6,13 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <vector>
 #if defined(__GLIBC__)
 #include <malloc.h>
+#include <unistd.h>
 #endif
 
 #include "descriptors/hks.h"
@@ -382,6 +385,38 @@ TEST(Allocator, LargeMatricesComeFromTheKeptHeap) {
   EXPECT_GE(after_free.fordblks, bytes) << "the freed block went back to the kernel";
 #else
   GTEST_SKIP() << "allocator settings are glibc's; this C library keeps its own";
+#endif
+}
+
+// Freed heap that glibc keeps (here between live blocks, so no trim of the heap's top can
+// return it) stops being resident once releaseFreeHeap gives its pages back.
+TEST(Allocator, ReleaseFreeHeapGivesKeptPagesBack) {
+#if defined(__GLIBC__)
+  auto residentBytes = [] {
+    std::ifstream statm("/proc/self/statm");
+    long size = 0, resident = 0;
+    statm >> size >> resident;
+    return static_cast<double>(resident) * static_cast<double>(sysconf(_SC_PAGESIZE));
+  };
+  constexpr size_t kBlocks = 40000, kBytes = 4000;  // 160 MB in blocks glibc never maps alone
+  std::vector<char*> blocks(kBlocks);
+  for (char*& b : blocks) {
+    b = static_cast<char*>(std::malloc(kBytes));
+    ASSERT_NE(b, nullptr);
+    std::memset(b, 1, kBytes);
+  }
+  char* guard = static_cast<char*>(std::malloc(kBytes));  // above them: the top stays in use
+  ASSERT_NE(guard, nullptr);
+  guard[0] = 1;
+  for (char* b : blocks) std::free(b);
+  const double kept = residentBytes();
+  EXPECT_TRUE(releaseFreeHeap());
+  const double released = residentBytes();
+  std::free(guard);
+  EXPECT_LT(released, kept - 100e6)
+      << "resident " << kept / 1e6 << " MB before, " << released / 1e6 << " MB after";
+#else
+  GTEST_SKIP() << "releaseFreeHeap is glibc's malloc_trim; this C library keeps its own";
 #endif
 }
 

@@ -15,6 +15,7 @@
 #include "retrieval/diffusion.h"
 #include "retrieval/query_expansion.h"
 #include "retrieval/training.h"
+#include "util/allocator.h"
 #include "util/error.h"
 #include "util/parallel.h"
 #include "util/timer.h"
@@ -100,6 +101,8 @@ void Collection::reloadState(bool try_index_file) {
   const int64_t vocabulary_id = state.active ? state.active->id : 0;
   const auto computed = std::move(state.computed);
   installState(std::move(state));
+  { const State old = std::move(state); }  // the state it replaced, freed here
+  releaseFreeHeap();                       // the pyramids as read from the store, and the old state
   saveNeighboursQuietly(vocabulary_id, computed);
   if (!loaded) saveIndexQuietly();
   unsaved_changes_ = loaded ? unsaved : 0;
@@ -210,6 +213,7 @@ void Collection::indexChanged() {
       index_open_seconds_ = watch.lap();
     }
     fresh.reset();
+    releaseFreeHeap();  // the old index and the copies it was built from
     saveIndexQuietly();
     return;
   }

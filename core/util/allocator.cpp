@@ -14,6 +14,14 @@ bool mallocTunedByEnvironment() {
   return tunables && std::strstr(tunables, "glibc.malloc.");
 }
 
+bool releaseFreeHeap() {
+#if defined(__GLIBC__)
+  return malloc_trim(0) == 1;
+#else
+  return false;
+#endif
+}
+
 bool tuneAllocatorForLargeMatrices() {
 #if defined(__GLIBC__)
   if (mallocTunedByEnvironment()) return false;  // the user's choice

@@ -13,6 +13,13 @@ namespace shape {
 // GLIBC_TUNABLES already sets a glibc.malloc tunable (the user's settings win).
 bool tuneAllocatorForLargeMatrices();
 
+// Gives the heap's free pages back to the kernel (glibc's malloc_trim). Call after a large
+// transient set of blocks is freed, such as the pyramids read from the store once the index
+// holds its own copy: the kept heap above would otherwise leave them resident and untouched,
+// cold memory that a reclaiming kernel walks page by page (util/huge_pages.h). Returns
+// whether anything was given back.
+bool releaseFreeHeap();
+
 // Whether GLIBC_TUNABLES sets a glibc.malloc tunable (then the function above leaves it).
 bool mallocTunedByEnvironment();
 
