@@ -427,7 +427,7 @@ std::string memoryLine() {
   if (rss < 0) return "";
   char out[160];
   std::snprintf(out, sizeof out,
-                "RSS %.0f MB, %.0f MB of it in huge pages, %.0f MB anonymous in 4 KiB pages",
+                "RSS %.0f MiB, %.0f MiB of it in huge pages, %.0f MiB anonymous in 4 KiB pages",
                 rss / 1024, huge / 1024, (anon - huge) / 1024);
   return out;
 }

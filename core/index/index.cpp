@@ -63,8 +63,14 @@ void PyramidIndex::keep(int64_t id, const PyramidRef& pyramid) {
     rows_.release(it->second.data());
     pyramids_.erase(it);
   }
-  const PyramidView& kept = pyramids_.emplace(id, PyramidView(row, rows_.length())).first->second;
-  if (probe_) probe_->put(id, kept);
+  try {
+    const PyramidView& kept = pyramids_.emplace(id, PyramidView(row, rows_.length())).first->second;
+    if (probe_) probe_->put(id, kept);
+  } catch (...) {  // out of memory: the shape is not held, and its row goes back
+    pyramids_.erase(id);
+    rows_.release(row);
+    throw;
+  }
 }
 
 void PyramidIndex::add(int64_t id, const PyramidRef& pyramid) {
