@@ -12,7 +12,9 @@
 #include <filesystem>
 #include <flann/flann.hpp>
 #include <fstream>
+#include <memory>
 #include <sstream>
+#include <string_view>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -142,7 +144,8 @@ bool readSaved(const std::string& path, const std::string& tag, SavedFile* f, st
   const size_t rows_at = count * kPointBytes, rows_bytes = removed * f->dim * sizeof(float);
   f->removed_rows.resize(removed * f->dim);
   if (rows_bytes) std::memcpy(f->removed_rows.data(), body.data() + rows_at, rows_bytes);
-  f->flann = body.substr(rows_at + rows_bytes);
+  body.erase(0, rows_at + rows_bytes);  // in place: the body is FLANN's file's size
+  f->flann = std::move(body);
   return true;
 }
 
@@ -310,11 +313,13 @@ class FlannIndex final : public PyramidIndex {
   }
 
   void save(const std::string& path, const std::string& tag) const override {
-    std::string payload;
+    // FLANN's file in memory, written as it is: the point table, FLANN's bytes and the header
+    // are separate parts of one write, so the file is never held twice.
+    std::unique_ptr<char, void (*)(void*)> flann_bytes(nullptr, &free);
+    size_t flann_size = 0;
     {
       char* buffer = nullptr;
-      size_t length = 0;
-      FILE* out = open_memstream(&buffer, &length);
+      FILE* out = open_memstream(&buffer, &flann_size);
       if (!out) throw Error(ErrorCode::kResourceExhausted, "no memory to save the index");
       try {
         index_->saveIndex(out);
@@ -324,25 +329,26 @@ class FlannIndex final : public PyramidIndex {
         throw;
       }
       fclose(out);
-      payload.assign(buffer, length);
-      free(buffer);
+      flann_bytes.reset(buffer);
     }
-    std::string body;
-    body.reserve(points_.size() * kPointBytes + removed_ * dim_ * sizeof(float) + payload.size());
+    const std::string_view payload(flann_bytes.get(), flann_size);
+    std::string table;
+    table.reserve(points_.size() * kPointBytes + removed_ * dim_ * sizeof(float));
     for (const Point& p : points_) {
-      body.append(reinterpret_cast<const char*>(&p.id), sizeof p.id);
-      body.push_back(static_cast<char>((p.flipped ? kFlipped : 0) | (p.removed ? kRemoved : 0)));
+      table.append(reinterpret_cast<const char*>(&p.id), sizeof p.id);
+      table.push_back(static_cast<char>((p.flipped ? kFlipped : 0) | (p.removed ? kRemoved : 0)));
     }
     for (size_t p = 0; p < points_.size(); ++p)
       if (points_[p].removed)
-        body.append(reinterpret_cast<const char*>(rows_[p]), dim_ * sizeof(float));
-    body += payload;
+        table.append(reinterpret_cast<const char*>(rows_[p]), dim_ * sizeof(float));
     std::ostringstream head;
     head << kMagic << "\n"
          << tag << "\n"
          << indexKindName(kind_) << " " << dim_ << " " << points_.size() << " " << removed_ << " "
-         << built_ << " " << added_ << " " << body.size() << " " << fnv1a64(body) << "\n";
-    writeFileDurably(path, head.str() + body);
+         << built_ << " " << added_ << " " << table.size() + payload.size() << " "
+         << fnv1a64(payload, fnv1a64(table)) << "\n";
+    const std::string header = head.str();
+    writeFileDurably(path, {header, table, payload});
   }
 
  private:

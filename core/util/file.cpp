@@ -23,6 +23,10 @@ std::string readFileBytes(const std::string& path, const std::string& what, Erro
 }
 
 void writeFileDurably(const std::string& path, const std::string& bytes) {
+  writeFileDurably(path, std::vector<std::string_view>{bytes});
+}
+
+void writeFileDurably(const std::string& path, const std::vector<std::string_view>& parts) {
   static std::atomic<int> counter{0};
   const std::string tmp =
       path + ".tmp." + std::to_string(getpid()) + "." + std::to_string(counter++);
@@ -33,15 +37,16 @@ void writeFileDurably(const std::string& path, const std::string& bytes) {
   };
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) fail("creating a temporary file for");
-  for (size_t done = 0; done < bytes.size();) {
-    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      ::close(fd);
-      fail("writing");
+  for (const std::string_view bytes : parts)
+    for (size_t done = 0; done < bytes.size();) {
+      const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) {
+        ::close(fd);
+        fail("writing");
+      }
+      done += static_cast<size_t>(n);
     }
-    done += static_cast<size_t>(n);
-  }
   if (::fsync(fd) != 0) {
     ::close(fd);
     fail("syncing");

@@ -2,6 +2,8 @@
 #pragma once
 
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include "util/error.h"
 
@@ -17,5 +19,7 @@ std::string readFileBytes(const std::string& path, const std::string& what = "fi
 // over `path` and fsyncs the folder. Throws Error(kIo) naming the step that failed (the
 // temporary file is then removed).
 void writeFileDurably(const std::string& path, const std::string& bytes);
+// The same with the file's bytes given as parts, in order (no copy of them joined).
+void writeFileDurably(const std::string& path, const std::vector<std::string_view>& parts);
 
 }  // namespace shape

@@ -5,10 +5,12 @@
 #include <cstdint>
 #include <cstdio>
 #include <string>
+#include <string_view>
 
 namespace shape {
 
-inline uint64_t fnv1a64(const std::string& bytes, uint64_t h = 1469598103934665603ull) {
+// `h` continues a hash: fnv1a64(b, fnv1a64(a)) is the hash of a then b.
+inline uint64_t fnv1a64(std::string_view bytes, uint64_t h = 1469598103934665603ull) {
   for (unsigned char c : bytes) {
     h ^= c;
     h *= 1099511628211ull;
