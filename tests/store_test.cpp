@@ -6,6 +6,7 @@
 #include <sqlite3.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <random>
 #include <set>
@@ -16,6 +17,8 @@
 #include "index/spectrum_probe.h"
 #include "test_util.h"
 #include "util/error.h"
+#include "util/file.h"
+#include "util/hash.h"
 #include "util/huge_pages.h"
 
 namespace shape {
@@ -340,6 +343,23 @@ TEST(SpectrumProbe, NearestByTheFirstTermsAcrossPutsReplacementsAndErasures) {
   probe.erase(99);
   EXPECT_EQ(probe.nearest(q, 5, 0), (std::vector<int64_t>{30}));
   EXPECT_TRUE(probe.nearest(q, 0, 0).empty());
+}
+
+// A file written as parts holds the parts joined, replacing what was there; a hash continued
+// over the parts is the hash of the joined bytes (the index file's checksum relies on both).
+TEST(File, PartsAreWrittenJoinedAndTheirHashContinues) {
+  test::TempDir dir("parts");
+  const std::string path = dir.file("f");
+  writeFileDurably(path, "old bytes, longer than the new ones");
+  const std::string a = "header\n", b(100000, 'x'), c = "tail";
+  writeFileDurably(path, {a, std::string_view(), b, c});
+  EXPECT_EQ(readFileBytes(path), a + b + c);
+  EXPECT_EQ(fnv1a64(c, fnv1a64(b, fnv1a64(a))), fnv1a64(a + b + c));
+  EXPECT_NE(fnv1a64(c, fnv1a64(b)), fnv1a64(a + b + c));
+  size_t files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir.path()))
+    files += e.is_regular_file();
+  EXPECT_EQ(files, 1u);  // no temporary file left beside it
 }
 
 // Rows keep their address and values while others come and go; a released row is the next
