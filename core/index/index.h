@@ -86,8 +86,6 @@ class PyramidIndex {
   const PyramidView* pyramid(int64_t id) const;
   // Every pyramid, by id.
   const std::map<int64_t, PyramidView>& pyramids() const { return pyramids_; }
-  // Bytes of the blocks that hold the pyramids.
-  size_t pyramidBytes() const { return rows_.bytes(); }
   int words() const { return words_; }
   const PyramidOptions& pyramidOptions() const { return pyramid_; }
 

@@ -2,11 +2,13 @@
 // transparent huge pages.
 //
 // Why: at 100,000 shapes those arrays are over 1 GB that a query mostly leaves untouched for
-// minutes. A kernel that reclaims cold memory (DAMON's pageout, as this project's VMs run)
-// checks every 4 KiB page of it in bursts of 15–20 ms, and on a kernel without preemption a
-// query woken on that core waits for the burst (docs/benchmarks.md, "Where the tail comes
-// from"). In 2 MiB pages the same arrays are 512 times fewer pages to check. Where the kernel
-// offers no huge pages the memory is ordinary pages, and nothing else changes.
+// minutes. A kernel that monitors and reclaims cold memory (DAMON, as this project's VMs run)
+// checks its pages' mappings in bursts of 15–20 ms every 0.5 s, and on a kernel without
+// preemption a query woken on that core waits for the burst (docs/benchmarks.md, "Where the
+// tail comes from"). In 2 MiB pages the same arrays are 512 times fewer pages: measured at
+// 100,000 shapes, p99 through gRPC fell by about 5 ms while the queries' own p99 rose by
+// about 2 ms (docs/benchmarks.md, "The index's arrays in huge pages"). Where the kernel offers
+// no huge pages the memory is ordinary pages, and nothing else changes.
 #pragma once
 
 #include <cstddef>
