@@ -165,9 +165,7 @@ class FlannIndex final : public PyramidIndex {
     if (length != vectorLength(words(), pyramidOptions()))
       throw Error(ErrorCode::kInvalidArgument, "vectors that do not fit the index's layout");
     for (auto& [id, v] : pyramids) {
-      if (v.size() != length)
-        throw Error(ErrorCode::kInvalidArgument, "pyramids of different lengths in one index");
-      keep(id, v);
+      keep(id, v);            // refuses a vector of another length
       v = Eigen::VectorXd();  // freed as it goes: the index's row is the copy kept
     }
     Pyramids().swap(pyramids);

@@ -74,10 +74,9 @@ void PyramidIndex::keep(int64_t id, const PyramidRef& pyramid) {
 }
 
 void PyramidIndex::add(int64_t id, const PyramidRef& pyramid) {
-  if (pyramid.size() != rows_.length())
-    throw Error(ErrorCode::kInvalidArgument, "pyramid vectors do not match the options' layout");
-  remove(id);
-  keep(id, pyramid);
+  const bool held = pyramids_.count(id) > 0;
+  keep(id, pyramid);  // checks the layout first: a refused vector changes nothing
+  if (held) removePoints(id);
   addPoints(id, pyramid);
 }
 
