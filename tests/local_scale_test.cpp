@@ -91,10 +91,11 @@ TEST(LocalScale, ADenseClassNoLongerCrowdsTheNearestOfASparseOnesMember) {
   EXPECT_TRUE(locallyScaledMatrix(H, S, 0).isApprox(H + S));
 }
 
-// Shapes arrive one by one (each with its exact distances to those present) and some leave;
-// after every step each shape's scale and the mean are those of localScales() over the
-// shapes present.
-TEST(NeighbourScales, InsertsAndErasuresKeepTheScalesOfAFreshComputation) {
+// Shapes arrive one by one (each with its exact distances to those present) and some leave,
+// then more arrive and more leave; after every step each shape's scale and the mean are those
+// of localScales() over the shapes present, and every list is its shape's true nearest as far
+// as it goes. Returns how many lists erase() sent back to be searched again.
+int insertAndErase(int capacity) {
   const int N = 40, k = 5;
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(0, 1);
@@ -102,48 +103,86 @@ TEST(NeighbourScales, InsertsAndErasuresKeepTheScalesOfAFreshComputation) {
   for (auto& v : p) v = Eigen::Vector3d(u(rng), u(rng), 3 * u(rng) * u(rng));
   auto dist = [&](int a, int b) { return (p[a] - p[b]).norm(); };
   std::vector<int> present;
-  NeighbourScales scales(k);
-  auto check = [&](const std::string& when) {
-    const int n = static_cast<int>(present.size());
-    Eigen::MatrixXd H(n, n);
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j) H(i, j) = dist(present[i], present[j]);
-    const Eigen::VectorXd fresh = localScales(H, k);
-    for (int i = 0; i < n; ++i)
-      ASSERT_NEAR(scales.scale(present[i]), fresh[i], 1e-12) << when << ", shape " << present[i];
-    if (n > 1) {
-      ASSERT_NEAR(scales.mean(), meanScale(fresh), 1e-12) << when;
-    }
-  };
+  NeighbourScales scales(k, capacity);
+  EXPECT_EQ(scales.capacity(), std::max(k, capacity));
   auto scoredFor = [&](int id) {
     Neighbours scored;
     for (int other : present)
       if (other != id) scored.emplace_back(other, dist(id, other));
     return scored;
   };
-  for (int i = 0; i < N; ++i) {
+  auto check = [&](const std::string& when) {
+    const int n = static_cast<int>(present.size());
+    Eigen::MatrixXd H(n, n);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) H(i, j) = dist(present[i], present[j]);
+    const Eigen::VectorXd fresh = localScales(H, k);
+    for (int i = 0; i < n; ++i) {
+      ASSERT_NEAR(scales.scale(present[i]), fresh[i], 1e-12) << when << ", shape " << present[i];
+      Neighbours exact = scoredFor(present[i]);
+      std::sort(exact.begin(), exact.end(), [](const auto& a, const auto& b) {
+        return a.second < b.second || (a.second == b.second && a.first < b.first);
+      });
+      const Neighbours& list = scales.list(present[i]);
+      ASSERT_LE(list.size(), static_cast<size_t>(scales.capacity())) << when;
+      ASSERT_GE(list.size(), std::min(exact.size(), static_cast<size_t>(k))) << when;
+      ASSERT_EQ(scales.nearestCount(present[i]), std::min(list.size(), static_cast<size_t>(k)));
+      for (size_t r = 0; r < list.size(); ++r)
+        ASSERT_EQ(list[r].first, exact[r].first)
+            << when << ", shape " << present[i] << " rank " << r;
+    }
+    if (n > 1) {
+      ASSERT_NEAR(scales.mean(), meanScale(fresh), 1e-12) << when;
+    }
+  };
+  int searches = 0;
+  auto insert = [&](int i) {
     const std::vector<int64_t> changed = scales.insert(i, scoredFor(i));
-    ASSERT_EQ(changed.front(), i);
+    EXPECT_EQ(changed.front(), i);
     present.push_back(i);
     check("after inserting " + std::to_string(i));
-  }
-  for (int gone : {3, 17, 18, 0, 39, 25}) {
+  };
+  auto erase = [&](int gone) {
     present.erase(std::find(present.begin(), present.end(), gone));
-    // erase names exactly the shapes whose lists held it, in increasing id.
-    std::vector<int64_t> holders;
-    for (int a : present)
-      for (const auto& e : scales.list(a))
-        if (e.first == gone) holders.push_back(a);
-    std::sort(holders.begin(), holders.end());
-    const std::vector<int64_t> affected = scales.erase(gone);
-    EXPECT_EQ(affected, holders) << "erasing " << gone;
-    for (int64_t a : affected) {
-      for (const auto& e : scales.list(a)) EXPECT_NE(e.first, gone) << a;
-      scales.set(a, scoredFor(static_cast<int>(a)));
+    // erase names exactly the shapes whose lists held it, in increasing id, and those of
+    // them left short of k.
+    std::vector<int64_t> holders, short_of_k;
+    for (int a : present) {
+      const Neighbours& l = scales.list(a);
+      if (std::any_of(l.begin(), l.end(), [&](const auto& e) { return e.first == gone; })) {
+        holders.push_back(a);
+        if (static_cast<int>(l.size()) - 1 < k) short_of_k.push_back(a);
+      }
     }
+    std::sort(holders.begin(), holders.end());
+    std::sort(short_of_k.begin(), short_of_k.end());
+    std::vector<int64_t> to_search;
+    const std::vector<int64_t> affected = scales.erase(gone, &to_search);
+    EXPECT_EQ(affected, holders) << "erasing " << gone;
+    EXPECT_EQ(to_search, short_of_k) << "erasing " << gone;
+    for (int64_t a : affected)
+      for (const auto& e : scales.list(a)) EXPECT_NE(e.first, gone) << a;
+    for (int64_t a : to_search) scales.set(a, scoredFor(static_cast<int>(a)));
+    searches += static_cast<int>(to_search.size());
     EXPECT_FALSE(scales.has(gone));
     check("after erasing " + std::to_string(gone));
-  }
+  };
+  for (int i = 0; i < 30; ++i) insert(i);
+  for (int gone : {3, 17, 18, 0, 25, 11, 7, 21}) erase(gone);
+  for (int i = 30; i < N; ++i) insert(i);
+  for (int gone : {39, 1, 2, 33, 12, 13, 29, 5, 6, 8}) erase(gone);
+  return searches;
+}
+
+TEST(NeighbourScales, InsertsAndErasuresKeepTheScalesOfAFreshComputation) {
+  const int searches = insertAndErase(5);  // lists of k: every holder is searched again
+  EXPECT_GT(searches, 0);
+}
+
+// Lists of 2k keep the same scales, and a delete sends far fewer of them back to be searched.
+TEST(NeighbourScales, ListsLongerThanKKeepTheScalesWithFewerSearches) {
+  const int of_k = insertAndErase(5), of_2k = insertAndErase(10);
+  EXPECT_LT(2 * of_2k, of_k) << of_2k << " searches with lists of 2k, " << of_k << " of k";
 }
 
 int countNullLists(const std::string& db) {

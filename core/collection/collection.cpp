@@ -146,7 +146,8 @@ Collection::State Collection::makeState(std::optional<VocabularyRecord> active, 
   // Local scaling: every shape's nearest others, read from the store where a valid list is
   // kept, else computed by a search of the new index.
   const int k = options_.pipeline.local_scale;
-  state.scales = NeighbourScales(k);
+  // Each list keeps 2k nearest, so most deletes only shorten lists (retrieval/local_scale.h).
+  state.scales = NeighbourScales(k, 2 * k);
   if (active && k > 0) {
     const auto& held = state.index->pyramids();
     const size_t want =
@@ -465,7 +466,9 @@ QueryResult Collection::rank(const PyramidRef& query, int64_t exclude, int top_k
           const size_t x = order[r];
           if (expanded[x]) continue;
           expanded[x] = 1;
-          for (const auto& [id, unused] : scales_.list(scored[x].id)) {
+          const Neighbours& others = scales_.list(scored[x].id);
+          for (size_t e = 0; e < scales_.nearestCount(scored[x].id); ++e) {
+            const int64_t id = others[e].first;
             if (id == exclude || !seen.insert(id).second) continue;
             const PyramidView* v = index_->pyramid(id);
             if (!v) continue;
@@ -542,11 +545,13 @@ QueryResult Collection::rank(const PyramidRef& query, int64_t exclude, int top_k
       const int pool = std::min(static_cast<int>(scored.size()), diffusion.pool);
       std::unordered_map<int64_t, int> position;
       for (int x = 0; x < pool; ++x) position.emplace(scored[x].id, x);
-      for (int x = 0; x < pool; ++x)
-        for (const auto& [id, unused] : scales_.list(scored[x].id)) {
-          const auto it = position.find(id);
+      for (int x = 0; x < pool; ++x) {
+        const Neighbours& others = scales_.list(scored[x].id);
+        for (size_t e = 0; e < scales_.nearestCount(scored[x].id); ++e) {
+          const auto it = position.find(others[e].first);
           if (it != position.end() && it->second != x) first.emplace_back(x, it->second);
         }
+      }
     }
     const std::vector<double> s = diffuseScores(d, diffusion, bounded, first);
     for (size_t x = 0; x < scored.size(); ++x) scored[x].distance = s[x];
@@ -648,29 +653,37 @@ void Collection::remove(int64_t id) {
   std::lock_guard<std::mutex> lock(write_);
   store_->deleteShape(id);
   bool indexed = false;
-  std::vector<int64_t> affected;  // the shapes that had it among their nearest others
+  std::vector<int64_t> affected;   // the shapes that had it among their nearest others
+  std::vector<int64_t> to_search;  // those of them now short of k: searched again
   {
     std::unique_lock<std::shared_mutex> state(state_);
     indexed = entries_.erase(id) > 0;
     if (index_) index_->remove(id);
-    affected = scales_.erase(id);
+    affected = scales_.erase(id, &to_search);
   }
   if (indexed) {
     try {
       if (!affected.empty()) {
-        std::vector<std::pair<int64_t, Neighbours>> lists;
+        std::vector<std::pair<int64_t, Neighbours>> lists(to_search.size());
         {
           std::shared_lock<std::shared_mutex> state(state_);
-          for (int64_t a : affected)
-            if (const PyramidView* v = index_->pyramid(a))
-              lists.emplace_back(a, scales_.nearestOf(a, histogramDistances(*index_, *v, a)));
+          // One search per shape, on every core (the index is only read).
+          ParallelErrors errors;
+#pragma omp parallel for schedule(dynamic, 1)
+          for (size_t i = 0; i < to_search.size(); ++i)
+            errors.run([&] {
+              const int64_t a = to_search[i];
+              const PyramidView* v = index_->pyramid(a);
+              lists[i] = {
+                  a, v ? scales_.nearestOf(a, histogramDistances(*index_, *v, a)) : Neighbours{}};
+            });
+          errors.rethrow();
         }
         {
           std::unique_lock<std::shared_mutex> state(state_);
-          for (auto& [a, list] : lists) scales_.set(a, list);
-          std::vector<int64_t> ids;
-          for (const auto& entry : lists) ids.push_back(entry.first);
-          lists = listsOf(ids);
+          for (auto& [a, list] : lists)
+            if (index_->pyramid(a)) scales_.set(a, std::move(list));
+          lists = listsOf(affected);  // every list that changed, the shortened ones too
         }
         saveNeighboursQuietly(active_ ? active_->id : 0, lists);
       }

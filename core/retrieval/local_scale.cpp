@@ -92,7 +92,13 @@ const Neighbours kNone;
 
 double NeighbourScales::scale(int64_t id) const {
   auto it = lists_.find(id);
-  return it == lists_.end() || it->second.empty() ? 0 : it->second.back().second;
+  if (it == lists_.end() || it->second.empty()) return 0;
+  const Neighbours& l = it->second;
+  return l[std::min(l.size(), static_cast<size_t>(std::max(k_, 1))) - 1].second;
+}
+
+size_t NeighbourScales::nearestCount(int64_t id) const {
+  return std::min(list(id).size(), static_cast<size_t>(std::max(k_, 0)));
 }
 
 const Neighbours& NeighbourScales::list(int64_t id) const {
@@ -110,7 +116,7 @@ Neighbours NeighbourScales::nearestOf(int64_t id, const Neighbours& scored) cons
   out.reserve(scored.size());
   for (const auto& e : scored)
     if (e.first != id) out.push_back(e);
-  const size_t keep = std::min(out.size(), static_cast<size_t>(std::max(k_, 0)));
+  const size_t keep = std::min(out.size(), static_cast<size_t>(std::max(capacity_, 0)));
   std::partial_sort(out.begin(), out.begin() + static_cast<long>(keep), out.end(), nearer);
   out.resize(keep);
   return out;
@@ -148,11 +154,15 @@ std::vector<int64_t> NeighbourScales::insert(int64_t id, const Neighbours& score
     if (it == lists_.end()) continue;
     Neighbours& l = it->second;
     const std::pair<int64_t, double> entry{id, d};
-    if (static_cast<int>(l.size()) >= k_ && (l.empty() || !nearer(entry, l.back()))) continue;
+    // A list holds its shape's true nearest as far as it goes, so a shape farther than its
+    // last joins only a list of every other shape (`id` and `other` aside) that has room.
+    const bool every_other = l.size() + 2 >= lists_.size();
+    const bool nearer_than_last = l.empty() || nearer(entry, l.back());
+    if (!nearer_than_last && !(every_other && static_cast<int>(l.size()) < capacity_)) continue;
     account(scale(other), -1);
     l.insert(std::upper_bound(l.begin(), l.end(), entry, nearer), entry);
     link(id, other);
-    if (static_cast<int>(l.size()) > k_) {
+    if (static_cast<int>(l.size()) > capacity_) {
       unlink(l.back().first, other);
       l.pop_back();
     }
@@ -162,7 +172,7 @@ std::vector<int64_t> NeighbourScales::insert(int64_t id, const Neighbours& score
   return changed;
 }
 
-std::vector<int64_t> NeighbourScales::erase(int64_t id) {
+std::vector<int64_t> NeighbourScales::erase(int64_t id, std::vector<int64_t>* to_search) {
   auto it = lists_.find(id);
   if (it != lists_.end()) {
     account(scale(id), -1);
@@ -184,6 +194,7 @@ std::vector<int64_t> NeighbourScales::erase(int64_t id) {
     l.erase(std::remove_if(l.begin(), l.end(), [id](const auto& e) { return e.first == id; }),
             l.end());
     account(scale(other), +1);
+    if (to_search && static_cast<int>(l.size()) < k_) to_search->push_back(other);
   }
   return affected;
 }

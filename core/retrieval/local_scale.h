@@ -19,6 +19,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cstdint>
 #include <unordered_map>
 #include <utility>
@@ -68,37 +69,51 @@ Eigen::MatrixXd histogramPart(const Eigen::MatrixXd& D, const Eigen::MatrixXd& S
 // A shape's nearest others by histogram distance: (id, distance), nearest first (ties by id).
 using Neighbours = std::vector<std::pair<int64_t, double>>;
 
-// The service's local scales: every stored shape's k nearest others, kept up to date as
-// shapes come and go, so that σ_x (the k-th distance, or the largest one while the collection
-// has no more than k others) is what localScales() gives over the same collection, as long as
-// each new shape's list comes from an exact search (approximate searches may miss a neighbour).
+// The service's local scales: every stored shape's nearest others, kept up to date as shapes
+// come and go, so that σ_x (the k-th distance, or the largest one while the collection has no
+// more than k others) is what localScales() gives over the same collection, as long as each
+// new shape's list comes from an exact search (approximate searches may miss a neighbour).
+//
+// A list keeps up to `capacity` ≥ k nearest (the shape's true nearest as far as they go), so a
+// delete only shortens the lists that held the shape; a list needs a new search only once it
+// is down to fewer than k. With capacity 2k that is one search per k + 1 deletes among its
+// nearest, not one per delete.
 class NeighbourScales {
  public:
-  explicit NeighbourScales(int k = 0) : k_(k) {}
+  explicit NeighbourScales(int k = 0, int capacity = 0) : k_(k), capacity_(std::max(k, capacity)) {}
   int k() const { return k_; }
+  int capacity() const { return capacity_; }
   bool has(int64_t id) const { return lists_.count(id) > 0; }
-  // σ of a shape; 0 when it has no list (or an empty one).
+  // σ of a shape (its k-th entry, or its last while it has fewer); 0 when it has no list (or an
+  // empty one).
   double scale(int64_t id) const;
   // The mean σ over the shapes with σ > 0 (1 when there is none).
   double mean() const { return count_ > 0 ? sum_ / count_ : 1.0; }
+  // A shape's list, nearest first: up to `capacity` entries, of which the first k (or fewer)
+  // are its k nearest.
   const Neighbours& list(int64_t id) const;
-  // The k nearest of `scored` (distances to `id`'s others; `id` itself is skipped).
+  // How many of list(id)'s entries are its k nearest: min(k, its length).
+  size_t nearestCount(int64_t id) const;
+  // The `capacity` nearest of `scored` (distances to `id`'s others; `id` itself is skipped).
   Neighbours nearestOf(int64_t id, const Neighbours& scored) const;
-  // Sets a shape's list (sorted and cut to k here).
+  // Sets a shape's list (sorted and cut to `capacity` here).
   void set(int64_t id, Neighbours list);
   // A new shape and its distances to (some of) the others: its own list from them, and every
-  // other whose k nearest it joins. Returns the ids whose lists changed, `id` first.
+  // other whose list it joins (it is nearer than the list's last, or the list holds every
+  // other shape and has room). Returns the ids whose lists changed, `id` first.
   std::vector<int64_t> insert(int64_t id, const Neighbours& scored);
-  // Forgets a shape. Returns the others whose lists held it, in increasing id: their lists lost
-  // an entry and should be recomputed (set()) by the caller. Costs the size of those lists, not
-  // of the collection (each shape knows whose lists hold it).
-  std::vector<int64_t> erase(int64_t id);
+  // Forgets a shape. Returns the others whose lists held it, in increasing id: each lost that
+  // entry. Those of them left with fewer than k entries are also put in *to_search (in
+  // increasing id): the caller recomputes them (set()); the rest keep their σ's exactly. Costs
+  // the size of those lists, not of the collection (each shape knows whose lists hold it).
+  std::vector<int64_t> erase(int64_t id, std::vector<int64_t>* to_search = nullptr);
 
  private:
   void account(double scale, int sign);
   void link(int64_t held, int64_t holder);    // holder's list now holds `held`
   void unlink(int64_t held, int64_t holder);  // no longer
   int k_;
+  int capacity_;
   std::unordered_map<int64_t, Neighbours> lists_;
   std::unordered_map<int64_t, std::vector<int64_t>> holders_;  // id → shapes whose lists hold it
   double sum_ = 0;
