@@ -795,8 +795,11 @@ VocabularyRecord Collection::train(const TrainParams& params, const Cancellation
   state.active = stored;
   const auto computed = std::move(state.computed);
   installState(std::move(state));
+  { const State old = std::move(state); }  // the state it replaced, freed here
+  std::vector<std::pair<int64_t, Eigen::VectorXd>>().swap(histograms);
   saveNeighboursQuietly(rec.id, computed);
   saveIndexQuietly();
+  releaseFreeHeap();  // the old state, the features trained on and the index file's buffers
   lap("index");
   return stored;
 }
