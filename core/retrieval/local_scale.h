@@ -104,8 +104,9 @@ class NeighbourScales {
   std::vector<int64_t> insert(int64_t id, const Neighbours& scored);
   // Forgets a shape. Returns the others whose lists held it, in increasing id: each lost that
   // entry. Those of them left with fewer than k entries are also put in *to_search (in
-  // increasing id): the caller recomputes them (set()); the rest keep their σ's exactly. Costs
-  // the size of those lists, not of the collection (each shape knows whose lists hold it).
+  // increasing id): the caller recomputes them (set()); the rest keep a σ as exact as their lists
+  // were. Costs the size of those lists, not of the collection (each shape knows whose lists hold
+  // it).
   std::vector<int64_t> erase(int64_t id, std::vector<int64_t>* to_search = nullptr);
 
  private:
