@@ -241,6 +241,12 @@ TEST(Collection, LocalScalesAfterIngestsAndDeletesEqualAFreshComputation) {
     c.remove(ids[13]);
     ids.erase(ids.begin() + 13);
     ids.erase(ids.begin() + 2);
+    // Lists keep 2k = 8 of 17 others; removing 6 more (8 of 20 in all) leaves some lists
+    // merely shorter and takes others below k, which are searched again.
+    for (size_t at : {15, 11, 8, 5, 3, 0}) {
+      c.remove(ids[at]);
+      ids.erase(ids.begin() + static_cast<long>(at));
+    }
     for (int64_t id : ids) before.push_back(ranking(c, id));
   }
   EXPECT_EQ(countNullLists(db), 0);
