@@ -100,9 +100,8 @@ void Collection::reloadState(bool try_index_file) {
   const int64_t unsaved = state.unsaved;
   const int64_t vocabulary_id = state.active ? state.active->id : 0;
   const auto computed = std::move(state.computed);
-  installState(std::move(state));
-  { const State old = std::move(state); }  // the state it replaced, freed here
-  releaseFreeHeap();                       // the pyramids as read from the store, and the old state
+  installState(std::move(state));  // frees the state it replaced
+  releaseFreeHeap();               // the pyramids as read from the store, and the old state
   saveNeighboursQuietly(vocabulary_id, computed);
   if (!loaded) saveIndexQuietly();
   unsaved_changes_ = loaded ? unsaved : 0;
@@ -188,7 +187,7 @@ Collection::State Collection::makeState(std::optional<VocabularyRecord> active, 
   return state;
 }
 
-void Collection::installState(State&& state) noexcept {
+void Collection::installState(State state) noexcept {
   std::unique_lock<std::shared_mutex> lock(state_);
   active_ = std::move(state.active);
   entries_.swap(state.entries);
@@ -196,7 +195,7 @@ void Collection::installState(State&& state) noexcept {
   std::swap(scales_, state.scales);
   index_opened_ = std::move(state.opened);
   index_open_seconds_ = state.seconds;
-}  // the old index goes with `state`, outside the lock
+}  // the old state goes with the parameter, after the lock
 
 void Collection::indexChanged() {
   ++unsaved_changes_;
@@ -673,16 +672,16 @@ void Collection::remove(int64_t id) {
           for (size_t i = 0; i < to_search.size(); ++i)
             errors.run([&] {
               const int64_t a = to_search[i];
-              const PyramidView* v = index_->pyramid(a);
-              lists[i] = {
-                  a, v ? scales_.nearestOf(a, histogramDistances(*index_, *v, a)) : Neighbours{}};
+              // A holder is in the index (write_ is held); a list left empty is not set.
+              if (const PyramidView* v = index_->pyramid(a))
+                lists[i] = {a, scales_.nearestOf(a, histogramDistances(*index_, *v, a))};
             });
           errors.rethrow();
         }
         {
           std::unique_lock<std::shared_mutex> state(state_);
           for (auto& [a, list] : lists)
-            if (index_->pyramid(a)) scales_.set(a, std::move(list));
+            if (a != 0) scales_.set(a, std::move(list));
           lists = listsOf(affected);  // every list that changed, the shortened ones too
         }
         saveNeighboursQuietly(active_ ? active_->id : 0, lists);
@@ -794,8 +793,7 @@ VocabularyRecord Collection::train(const TrainParams& params, const Cancellation
   }
   state.active = stored;
   const auto computed = std::move(state.computed);
-  installState(std::move(state));
-  { const State old = std::move(state); }  // the state it replaced, freed here
+  installState(std::move(state));  // frees the state it replaced
   std::vector<std::pair<int64_t, Eigen::VectorXd>>().swap(histograms);
   saveNeighboursQuietly(rec.id, computed);
   saveIndexQuietly();

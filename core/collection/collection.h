@@ -195,8 +195,9 @@ class Collection {
   // index. Changes nothing; may throw.
   State makeState(std::optional<VocabularyRecord> active, Pyramids pyramids,
                   const std::vector<ShapeRecord>& catalog, bool try_index_file);
-  // Serves `state` from now on (caller holds write_). Does not throw.
-  void installState(State&& state) noexcept;
+  // Serves `state` from now on (caller holds write_). The state it replaces is freed on
+  // return, outside the state lock. Does not throw.
+  void installState(State state) noexcept;
   // saveIndex(), a failure only logged (the index file is a cache: the next start rebuilds).
   void saveIndexQuietly();
   // Names the database and vocabulary an index file belongs to.
