@@ -2,13 +2,17 @@
 // spectrum, agreement of two solvers, invariances, and independent reference values.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <mutex>
 #include <nlohmann/json.hpp>
+#include <thread>
 #include <vector>
 #if defined(__GLIBC__)
 #include <malloc.h>
@@ -415,6 +419,66 @@ TEST(Allocator, ReleaseFreeHeapGivesKeptPagesBack) {
   std::free(guard);
   EXPECT_LT(released, kept - 100e6)
       << "resident " << kept / 1e6 << " MB before, " << released / 1e6 << " MB after";
+#else
+  GTEST_SKIP() << "releaseFreeHeap is glibc's malloc_trim; this C library keeps its own";
+#endif
+}
+
+// Heap freed by many threads (each of which glibc would give an arena of its own, eight per
+// core by default) goes back too: with one arena per core, only the other arenas' tops stay.
+TEST(Allocator, HeapFreedByManyThreadsGoesBack) {
+#if defined(__GLIBC__)
+  if (mallocTunedByEnvironment())
+    GTEST_SKIP() << "GLIBC_TUNABLES sets malloc tunables, which win over this setting";
+  ASSERT_TRUE(tuneAllocatorForLargeMatrices());
+  auto residentBytes = [] {
+    std::ifstream statm("/proc/self/statm");
+    long size = 0, resident = 0;
+    statm >> size >> resident;
+    return static_cast<double>(resident) * static_cast<double>(sysconf(_SC_PAGESIZE));
+  };
+  const int cores = static_cast<int>(std::max(2u, std::thread::hardware_concurrency()));
+  if (cores > 4) GTEST_SKIP() << "sized for up to 4 cores (four threads per arena)";
+  const double start = residentBytes();
+  const int kThreads = 4 * cores;
+  constexpr size_t kBlocks = 10000, kBytes = 4000;  // 40 MB per thread, below a heap's 64 MiB
+  std::mutex m;
+  std::condition_variable cv;
+  int allocated = 0;
+  bool go = false;
+  std::vector<std::thread> threads;
+  for (int t = 0; t < kThreads; ++t)
+    threads.emplace_back([&] {
+      std::vector<char*> blocks(kBlocks);
+      for (char*& b : blocks) {
+        b = static_cast<char*>(std::malloc(kBytes));
+        if (b) std::memset(b, 1, kBytes);
+      }
+      {
+        // Every thread holds its blocks at once, so each is given an arena while others are
+        // busy (glibc hands a thread a fresh arena up to its limit).
+        std::unique_lock<std::mutex> lock(m);
+        ++allocated;
+        cv.notify_all();
+        cv.wait(lock, [&] { return go; });
+      }
+      for (char* b : blocks) std::free(b);
+    });
+  {
+    std::unique_lock<std::mutex> lock(m);
+    cv.wait(lock, [&] { return allocated == kThreads; });
+    go = true;
+  }
+  cv.notify_all();
+  for (auto& t : threads) t.join();
+  const double kept = residentBytes();
+  releaseFreeHeap();
+  const double released = residentBytes();
+  // At most one heap top (64 MiB) in each arena but the main one, and some slack.
+  const double allowed = (cores - 1) * 64.0 * (1 << 20) + 32e6;
+  EXPECT_LT(released - start, allowed)
+      << "resident " << start / 1e6 << " MB at the start, " << kept / 1e6
+      << " MB once the threads had freed their blocks, " << released / 1e6 << " MB after";
 #else
   GTEST_SKIP() << "releaseFreeHeap is glibc's malloc_trim; this C library keeps its own";
 #endif

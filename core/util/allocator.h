@@ -5,7 +5,8 @@
 namespace shape {
 
 // Makes glibc serve blocks of up to 256 MiB from the heap and keep up to 512 MiB of freed
-// heap instead of mapping and unmapping each large block: glibc's default (blocks over 128 KiB,
+// heap instead of mapping and unmapping each large block, in one arena per core (at least
+// two) so that releaseFreeHeap() can give that heap back: glibc's default (blocks over 128 KiB,
 // adjusted upwards as they are freed, each one mmap()ed and its pages zero-filled on first
 // touch) spent more time in the kernel than in the arithmetic when the same sizes are
 // allocated once per shape (docs/benchmarks.md, "Allocator"). Call once at the start of main;
