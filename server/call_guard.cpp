@@ -1,5 +1,7 @@
 #include "call_guard.h"
 
+#include "util/allocator.h"
+
 namespace shape {
 
 using grpc::Status;
@@ -67,6 +69,10 @@ CallGuard::HeavyCall::HeavyCall(CallGuard& guard, grpc::ServerContext* context)
 CallGuard::HeavyCall::~HeavyCall() {
   std::lock_guard<std::mutex> lock(guard_.calls_mutex_);
   guard_.calls_.erase(context_);
+  if (guard_.calls_.empty()) {
+    guard_.quiet_since_ = std::chrono::steady_clock::now();
+    guard_.heap_released_ = false;
+  }
 }
 
 bool CallGuard::HeavyCall::gone() const {
@@ -135,13 +141,27 @@ void CallGuard::cancelAll() {
 }
 
 void CallGuard::watchdog() {
+  const auto quiet = options_.release_heap_after;
   std::unique_lock<std::mutex> lock(calls_mutex_);
   while (!stop_watchdog_) {
     const auto now = std::chrono::steady_clock::now();
     for (auto& [context, deadline] : calls_)
       if (deadline <= now) context->TryCancel();  // also wakes a handler blocked in Read()
+    if (quiet.count() > 0 && !heap_released_ && calls_.empty() && now - quiet_since_ >= quiet) {
+      heap_released_ = true;
+      ++heap_releases_;
+      lock.unlock();  // heavy calls may begin meanwhile; the pages they need come back
+      releaseFreeHeap();
+      lock.lock();
+      continue;
+    }
     calls_changed_.wait_for(lock, std::chrono::milliseconds(200));
   }
+}
+
+int64_t CallGuard::heapReleases() const {
+  std::lock_guard<std::mutex> lock(calls_mutex_);
+  return heap_releases_;
 }
 
 Status CallGuard::authorize(grpc::ServerContext* context, Access access) const {

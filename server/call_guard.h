@@ -51,6 +51,10 @@ struct ServiceOptions {
   // 0 = no workers: ingests are heavy calls like the others and a batch runs one shape at
   // a time.
   int remote_ingests = 0;
+  // Once no heavy call has run for this long, the heap's free pages go back to the system
+  // (releaseFreeHeap): the allocator keeps up to 512 MiB of freed heap for the next shape's
+  // matrices (util/allocator.h), which a server that has gone quiet should not hold. 0 = keep.
+  std::chrono::milliseconds release_heap_after{2000};
 };
 
 // Runs a handler body; every exception becomes a Status (none crosses the boundary).
@@ -124,6 +128,9 @@ class CallGuard {
 
   grpc::Status authorize(grpc::ServerContext* context, Access access) const;
 
+  // Times the free heap was given back after heavy calls went quiet (release_heap_after).
+  int64_t heapReleases() const;
+
   // Authorises, validates (before any work), admits through `admission` and runs a heavy
   // call's body with its HeavyCall.
   template <class V, class F>
@@ -162,9 +169,13 @@ class CallGuard {
   Cancellation shutdown_;  // fired by cancelAll()
   // Heavy calls in flight and when each must end; the watchdog cancels the overdue ones
   // (also those blocked reading a stream, which no Cancellation check reaches).
-  std::mutex calls_mutex_;
+  mutable std::mutex calls_mutex_;
   std::condition_variable calls_changed_;
   std::map<grpc::ServerContext*, std::chrono::steady_clock::time_point> calls_;
+  // When the last heavy call ended, and whether the heap has been given back since.
+  std::chrono::steady_clock::time_point quiet_since_;
+  bool heap_released_ = true;
+  int64_t heap_releases_ = 0;
   bool stop_watchdog_ = false;
   std::thread watchdog_;
 };

@@ -100,6 +100,11 @@ void addServerFlags(CLI::App& app, ServerFlags& f) {
                  "or not")
       ->default_val(f.max_call_seconds)
       ->check(CLI::Range(1, 7 * 24 * 3600));
+  app.add_option("--release-heap-after", f.release_heap_after,
+                 "Seconds without a heavy call after which the memory freed by the last ones "
+                 "goes back to the system (0 = keep it for the next call)")
+      ->default_val(f.release_heap_after)
+      ->check(CLI::Range(0.0, 86400.0));
   app.add_option("--max-message-mb", f.max_message_mb, "Largest gRPC message, MiB")
       ->default_val(f.max_message_mb)
       ->check(CLI::Range(1, 2047));
@@ -265,6 +270,8 @@ int resolveServerFlags(ServerFlags& f, ServiceOptions* service) {
   service->heavy_slots = f.heavy_calls;
   service->heavy_queue = f.heavy_queue < 0 ? 4 * f.heavy_calls : f.heavy_queue;
   service->max_call = std::chrono::seconds(f.max_call_seconds);
+  service->release_heap_after =
+      std::chrono::milliseconds(static_cast<int64_t>(f.release_heap_after * 1000));
   if (!loopbackOnly(f.listen)) {
     if (f.tls_cert.empty())
       std::cerr << "warning: listening on " << f.listen

@@ -25,7 +25,8 @@ struct ServerFlags {
   int threads = 8, max_message_mb = 64, max_mesh_mb = 64, grace = 30,
       heavy_calls = static_cast<int>(std::max(1u, std::thread::hardware_concurrency())),
       heavy_queue = -1, max_call_seconds = 3600;
-  CollectionOptions options;  // --max-vertices, --exact-below, ... land here directly
+  double release_heap_after = 2;  // seconds without a heavy call before the free heap goes back
+  CollectionOptions options;      // --max-vertices, --exact-below, ... land here directly
   // Whether --descriptor, --k-fraction, --edges-per-wavelength or --faces was given: if not,
   // an existing database's own feature options are used (adoptStoredFeatures).
   bool feature_flags_given = false;

@@ -319,6 +319,7 @@ Status ShapeService::Stats(grpc::ServerContext* context, const v1::StatsRequest*
     reply->set_heavy_running(guard_.admission().running());
     reply->set_heavy_waiting(guard_.admission().waiting());
     reply->set_heavy_refused(guard_.admission().refused());
+    reply->set_heap_releases(guard_.heapReleases());
     return Status::OK;
   });
 }

@@ -608,6 +608,46 @@ TEST(Admission, GraceIsEnforcedOnShutdown) {
   EXPECT_EQ(store.countShapes(), 0);
 }
 
+// The memory that heavy calls freed goes back to the system once none has run for
+// --release-heap-after seconds: never while one is running, once per quiet spell, and never
+// with 0.
+TEST(Admission, FreedMemoryGoesBackOnceHeavyCallsGoQuiet) {
+  TempDir dir("quiet");
+  ServerProcess server(dir.file("q.db"), {"--release-heap-after", "1"});
+  auto& stub = server.stub();
+  auto releasesWithin = [&](int64_t want, double seconds) {
+    const auto until = Clock::now() + std::chrono::duration<double>(seconds);
+    int64_t n = stats(stub).heap_releases();
+    while (n < want && Clock::now() < until) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      n = stats(stub).heap_releases();
+    }
+    return n;
+  };
+  v1::IngestReply r;
+  ASSERT_TRUE(ingest(stub, "a.off", torusOff(20, 10), "ring", &r).ok());
+  // A heavy call that begins before the quiet second is over holds the release back.
+  grpc::Status slow_status;
+  auto slow_ctx = ctx("", 120);
+  std::thread slow = slowIngest(stub, slow_ctx.get(), &slow_status);
+  ASSERT_TRUE(waitForRunning(stub, 1, 0, ""));
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  EXPECT_EQ(stats(stub).heap_releases(), 0) << "released while a heavy call was running";
+  slow_ctx->TryCancel();
+  slow.join();
+  EXPECT_EQ(slow_status.error_code(), grpc::CANCELLED);
+  EXPECT_EQ(releasesWithin(1, 5), 1);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  EXPECT_EQ(stats(stub).heap_releases(), 1) << "released again within one quiet spell";
+  ASSERT_TRUE(ingest(stub, "b.off", torusOff(22, 11), "ring", &r).ok());
+  EXPECT_EQ(releasesWithin(2, 5), 2);
+
+  ServerProcess keep(dir.file("k.db"), {"--release-heap-after", "0"});
+  ASSERT_TRUE(ingest(keep.stub(), "a.off", torusOff(20, 10), "ring", &r).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  EXPECT_EQ(stats(keep.stub()).heap_releases(), 0) << "released with --release-heap-after 0";
+}
+
 TEST(Auth, FailsClosed) {
   TempDir dir("auth");
   // An empty token is an error, whether from a file or from the environment.

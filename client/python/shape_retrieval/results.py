@@ -195,6 +195,7 @@ class Stats:
     heavy_running: int
     heavy_waiting: int
     heavy_refused: int
+    heap_releases: int
 
     @classmethod
     def from_proto(cls, r: Any) -> "Stats":
@@ -203,7 +204,7 @@ class Stats:
                    Vocabulary.from_proto(r.active) if r.HasField("active") else None,
                    r.index, r.indexed, r.database_bytes, r.defaults, r.version,
                    r.schema_version, r.features, r.heavy_running, r.heavy_waiting,
-                   r.heavy_refused)
+                   r.heavy_refused, r.heap_releases)
 
 
 @dataclass(frozen=True)
