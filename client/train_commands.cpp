@@ -65,7 +65,11 @@ int runStats(Connection& server, bool json, std::ostream& out, std::ostream& err
                           {"database_bytes", r.database_bytes()},
                           {"defaults", r.defaults()},
                           {"version", r.version()},
-                          {"schema_version", r.schema_version()}};
+                          {"schema_version", r.schema_version()},
+                          {"heavy_running", r.heavy_running()},
+                          {"heavy_waiting", r.heavy_waiting()},
+                          {"heavy_refused", r.heavy_refused()},
+                          {"heap_releases", r.heap_releases()}};
       j["active"] = r.has_active() ? vocabularyJson(r.active()) : nlohmann::json();
       out << j.dump(2) << "\n";
     } else {
@@ -76,7 +80,9 @@ int runStats(Connection& server, bool json, std::ostream& out, std::ostream& err
                              : "none (run train)")
           << "\nindex: " << r.index() << " over " << r.indexed() << " shapes\n"
           << "defaults: " << r.defaults() << "\nserver " << r.version() << ", schema "
-          << r.schema_version() << "\n";
+          << r.schema_version() << "\nheavy calls: " << r.heavy_running() << " running, "
+          << r.heavy_waiting() << " waiting, " << r.heavy_refused()
+          << " refused as busy; freed memory given back " << r.heap_releases() << " times\n";
     }
     return 0;
   });

@@ -340,6 +340,10 @@ v1::StatsReply someStats(bool active) {
   r.set_defaults("vocab 32");
   r.set_version("0.1.0");
   r.set_schema_version(3);
+  r.set_heavy_running(1);
+  r.set_heavy_waiting(2);
+  r.set_heavy_refused(5);
+  r.set_heap_releases(4);
   if (active) {
     r.mutable_active()->set_id(2);
     r.mutable_active()->set_options("vocab 32, soft");
@@ -357,7 +361,9 @@ TEST_F(ClientTest, StatsPrintsTextAndJson) {
             "active vocabulary: 2 (vocab 32, soft)\n"
             "index: exact over 20 shapes\n"
             "defaults: vocab 32\n"
-            "server 0.1.0, schema 3\n");
+            "server 0.1.0, schema 3\n"
+            "heavy calls: 1 running, 2 waiting, 5 refused as busy; freed memory given back 4 "
+            "times\n");
   std::ostringstream json;
   ASSERT_EQ(runStats(server_, true, json, err_), 0) << err_.str();
   const nlohmann::json j = nlohmann::json::parse(json.str());
@@ -365,6 +371,8 @@ TEST_F(ClientTest, StatsPrintsTextAndJson) {
   EXPECT_EQ(j["labelled"], 18);
   EXPECT_EQ(j["index"], "exact");
   EXPECT_EQ(j["schema_version"], 3);
+  EXPECT_EQ(j["heavy_refused"], 5);
+  EXPECT_EQ(j["heap_releases"], 4);
   EXPECT_TRUE(j["active"].is_null());
 }
 

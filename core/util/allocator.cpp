@@ -32,8 +32,8 @@ bool tuneAllocatorForLargeMatrices() {
   const bool mmap_ok = mallopt(M_MMAP_THRESHOLD, kMmapThreshold) == 1;
   const bool trim_ok = mallopt(M_TRIM_THRESHOLD, kTrimThreshold) == 1;
   // One arena per core instead of glibc's eight: malloc_trim gives back the free pages inside
-  // every arena but the top of the main arena's heap only, and each other arena's top (up to
-  // 64 MiB, never shrunk under the trim threshold above) stayed resident.
+  // every arena, but of the heaps' tops only the main arena's; each other arena keeps the top
+  // of its heap (up to 64 MiB, never shrunk under the trim threshold above) resident.
   const int arenas = static_cast<int>(std::max(2u, std::thread::hardware_concurrency()));
   const bool arenas_ok = mallopt(M_ARENA_MAX, arenas) == 1;
   return mmap_ok && trim_ok && arenas_ok;
