@@ -31,6 +31,14 @@
 #include "util/error.h"
 #include "util/timer.h"
 
+// glibc's own malloc: under AddressSanitizer or ThreadSanitizer the sanitizer's allocator
+// replaces it, and mallopt and malloc_trim change nothing.
+#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+#define SHAPE_GLIBC_MALLOC 1
+#else
+#define SHAPE_GLIBC_MALLOC 0
+#endif
+
 namespace shape {
 namespace {
 
@@ -374,7 +382,7 @@ TEST(Reference, SlicedSolverMatchesIndependentCodeAndOneSolve) {
 // the heap (glibc's default maps such a block and unmaps it on free), and a freed one is
 // kept for the next shape instead of being returned to the kernel.
 TEST(Allocator, LargeMatricesComeFromTheKeptHeap) {
-#if defined(__GLIBC__)
+#if SHAPE_GLIBC_MALLOC
   if (mallocTunedByEnvironment())
     GTEST_SKIP() << "GLIBC_TUNABLES sets malloc tunables, which win over this setting";
   ASSERT_TRUE(tuneAllocatorForLargeMatrices());
@@ -388,14 +396,14 @@ TEST(Allocator, LargeMatricesComeFromTheKeptHeap) {
   const struct mallinfo2 after_free = mallinfo2();
   EXPECT_GE(after_free.fordblks, bytes) << "the freed block went back to the kernel";
 #else
-  GTEST_SKIP() << "allocator settings are glibc's; this C library keeps its own";
+  GTEST_SKIP() << "allocator settings are glibc's; this C library or sanitizer keeps its own";
 #endif
 }
 
 // Freed heap that glibc keeps (here between live blocks, so no trim of the heap's top can
 // return it) stops being resident once releaseFreeHeap gives its pages back.
 TEST(Allocator, ReleaseFreeHeapGivesKeptPagesBack) {
-#if defined(__GLIBC__)
+#if SHAPE_GLIBC_MALLOC
   auto residentBytes = [] {
     std::ifstream statm("/proc/self/statm");
     long size = 0, resident = 0;
@@ -420,14 +428,15 @@ TEST(Allocator, ReleaseFreeHeapGivesKeptPagesBack) {
   EXPECT_LT(released, kept - 100e6)
       << "resident " << kept / 1e6 << " MB before, " << released / 1e6 << " MB after";
 #else
-  GTEST_SKIP() << "releaseFreeHeap is glibc's malloc_trim; this C library keeps its own";
+  GTEST_SKIP() << "releaseFreeHeap is glibc's malloc_trim; this C library or sanitizer keeps "
+                  "its own";
 #endif
 }
 
 // Heap freed by many threads (each of which glibc would give an arena of its own, eight per
 // core by default) goes back too: with one arena per core, only the other arenas' tops stay.
 TEST(Allocator, HeapFreedByManyThreadsGoesBack) {
-#if defined(__GLIBC__)
+#if SHAPE_GLIBC_MALLOC
   if (mallocTunedByEnvironment())
     GTEST_SKIP() << "GLIBC_TUNABLES sets malloc tunables, which win over this setting";
   ASSERT_TRUE(tuneAllocatorForLargeMatrices());
@@ -480,7 +489,8 @@ TEST(Allocator, HeapFreedByManyThreadsGoesBack) {
       << "resident " << start / 1e6 << " MB at the start, " << kept / 1e6
       << " MB once the threads had freed their blocks, " << released / 1e6 << " MB after";
 #else
-  GTEST_SKIP() << "releaseFreeHeap is glibc's malloc_trim; this C library keeps its own";
+  GTEST_SKIP() << "releaseFreeHeap is glibc's malloc_trim; this C library or sanitizer keeps "
+                  "its own";
 #endif
 }
 
