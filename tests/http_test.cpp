@@ -140,8 +140,8 @@ TEST(Http, EveryRouteAsTheGrpcCallsDo) {
   // Query by id is cheap: no token; the shape is not in its own list.
   auto by_id = anyone.Get(("/api/query?id=" + std::to_string(ids[0]) + "&k=5").c_str());
   ASSERT_EQ(by_id->status, 200) << by_id->body;
-  for (const json& m : json::parse(by_id->body)["matches"])
-    EXPECT_NE(m["id"], std::to_string(ids[0]));
+  const json by_id_reply = json::parse(by_id->body);  // kept: the loop reads inside it
+  for (const json& m : by_id_reply["matches"]) EXPECT_NE(m["id"], std::to_string(ids[0]));
   EXPECT_EQ(errorCode(anyone.Get("/api/query?id=1&k=0x10")), "INVALID_ARGUMENT");
   EXPECT_EQ(anyone.Get("/api/query?id=1&k=100000")->status, 400);  // the service's bound
   EXPECT_EQ(anyone.Get("/api/query?k=3")->status, 400);
