@@ -22,9 +22,11 @@ inline std::string readAll(const std::string& path) {
   return s.str();
 }
 
-// Starts args[0] with the arguments `args`, its stderr appended to `log` and, when `out` is
-// given, its stdout written to `out` (truncated first); the child's pid, or -1 when it cannot
-// be started.
+// Starts args[0] with the arguments `args`, its stderr appended to `log` and its stdout
+// written to `out` (truncated first) when given, else appended to `log` too: the child never
+// holds the test's own output, which ctest reads to its end (a child left running by a test
+// that crashed would otherwise keep ctest waiting). The child's pid, or -1 when it cannot be
+// started.
 inline pid_t spawnLogged(std::vector<std::string> args, const std::string& log,
                          const std::string& out = "") {
   std::vector<char*> argv;
@@ -34,6 +36,8 @@ inline pid_t spawnLogged(std::vector<std::string> args, const std::string& log,
   posix_spawn_file_actions_init(&actions);
   if (!out.empty())
     posix_spawn_file_actions_addopen(&actions, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  else
+    posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
   posix_spawn_file_actions_addopen(&actions, 2, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
   pid_t pid = -1;
   const int rc = posix_spawn(&pid, args[0].c_str(), &actions, nullptr, argv.data(), environ);
