@@ -400,16 +400,20 @@ TEST(Allocator, LargeMatricesComeFromTheKeptHeap) {
 #endif
 }
 
+#if SHAPE_GLIBC_MALLOC
+// This process's resident bytes, from /proc.
+double residentBytes() {
+  std::ifstream statm("/proc/self/statm");
+  long size = 0, resident = 0;
+  statm >> size >> resident;
+  return static_cast<double>(resident) * static_cast<double>(sysconf(_SC_PAGESIZE));
+}
+#endif
+
 // Freed heap that glibc keeps (here between live blocks, so no trim of the heap's top can
 // return it) stops being resident once releaseFreeHeap gives its pages back.
 TEST(Allocator, ReleaseFreeHeapGivesKeptPagesBack) {
 #if SHAPE_GLIBC_MALLOC
-  auto residentBytes = [] {
-    std::ifstream statm("/proc/self/statm");
-    long size = 0, resident = 0;
-    statm >> size >> resident;
-    return static_cast<double>(resident) * static_cast<double>(sysconf(_SC_PAGESIZE));
-  };
   constexpr size_t kBlocks = 40000, kBytes = 4000;  // 160 MB in blocks glibc never maps alone
   std::vector<char*> blocks(kBlocks);
   for (char*& b : blocks) {
@@ -440,12 +444,6 @@ TEST(Allocator, HeapFreedByManyThreadsGoesBack) {
   if (mallocTunedByEnvironment())
     GTEST_SKIP() << "GLIBC_TUNABLES sets malloc tunables, which win over this setting";
   ASSERT_TRUE(tuneAllocatorForLargeMatrices());
-  auto residentBytes = [] {
-    std::ifstream statm("/proc/self/statm");
-    long size = 0, resident = 0;
-    statm >> size >> resident;
-    return static_cast<double>(resident) * static_cast<double>(sysconf(_SC_PAGESIZE));
-  };
   const int cores = static_cast<int>(std::max(2u, std::thread::hardware_concurrency()));
   if (cores > 4) GTEST_SKIP() << "sized for up to 4 cores (four threads per arena)";
   const double start = residentBytes();
