@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -248,6 +249,46 @@ TEST(Restart, QueriesAreServedFromTheOldIndexWhileAVocabularyIsTrained) {
   EXPECT_EQ(failed, 0);
   EXPECT_GT(during, 0);
   EXPECT_NE(c.queryById(1, 3).vocabulary_id, old_vocabulary);
+}
+
+// The helper the service tests start their servers with (tests/process_util.h).
+TEST(Spawn, AChildDiesWithTheThreadThatStartedIt) {
+  test::TempDir dir("spawn-death");
+  pid_t pid = -1;
+  std::thread starter([&] { pid = test::spawnLogged({"/bin/sleep", "60"}, dir.file("log")); });
+  starter.join();
+  ASSERT_GT(pid, 0);
+  // The starting thread is gone: the child gets SIGKILL instead of sleeping on.
+  int status = 0;
+  pid_t done = 0;
+  for (int i = 0; i < 100 && done == 0; ++i) {
+    done = waitpid(pid, &status, WNOHANG);
+    if (done == 0) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  if (done == 0) {
+    ::kill(pid, SIGKILL);
+    waitpid(pid, nullptr, 0);
+  }
+  ASSERT_EQ(done, pid) << "the child outlived the thread that started it";
+  EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL);
+}
+
+TEST(Spawn, ABinaryThatCannotRunIsReportedNotStarted) {
+  test::TempDir dir("spawn-missing");
+  errno = 0;
+  EXPECT_EQ(test::spawnLogged({dir.file("no-such-binary")}, dir.file("log")), -1);
+  EXPECT_EQ(errno, ENOENT);
+  // A log that cannot be opened is reported the same way.
+  errno = 0;
+  EXPECT_EQ(test::spawnLogged({"/bin/true"}, dir.file("no-such-folder/log")), -1);
+  EXPECT_EQ(errno, ENOENT);
+  // And a child that starts is its own process, with its output in the log.
+  const pid_t pid = test::spawnLogged({"/bin/echo", "written"}, dir.file("log"));
+  ASSERT_GT(pid, 0);
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  EXPECT_EQ(test::readAll(dir.file("log")), "written\n");
 }
 
 }  // namespace
