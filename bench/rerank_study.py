@@ -307,10 +307,12 @@ def main():
         w = lambda kind: os.path.join(a.work, f"{tag}-{kind}-seed{a.seed}.mat")
         print(f"matrices of {key} ...", file=sys.stderr, flush=True)
         H, names = matrix(a.client, folder, base + ["--spectrum", "0"], w("h"))
-        HS, _ = matrix(a.client, folder, base, w("hs"))
-        F, _ = matrix(a.client, folder, base + ["--spectrum", "0", "--descriptor", "sgws+sihks"],
-                      w("fused"))
-        FS, _ = matrix(a.client, folder, base + ["--descriptor", "sgws+sihks"], w("fused-spectrum"))
+        HS, n2 = matrix(a.client, folder, base, w("hs"))
+        F, n3 = matrix(a.client, folder, base + ["--spectrum", "0", "--descriptor", "sgws+sihks"],
+                       w("fused"))
+        FS, n4 = matrix(a.client, folder, base + ["--descriptor", "sgws+sihks"], w("fused-spectrum"))
+        if not names == n2 == n3 == n4:
+            sys.exit(f"the matrices of {key} list their shapes in different orders")
         data[key] = {"H": H, "S": HS - H, "F": F, "FS": FS, "lab": labels_of(folder, names),
                      "names": names}
     wanted = [s for s in a.rows.split(";") if s]
