@@ -3,7 +3,8 @@
 "Collection-level re-ranking and T338").
 
 Runs `shape-client evaluate --local --local-scale 0 --diffuse 0 --matrix F` on SHREC'11-
-simplified, shrec07-dev at 2,000 faces and TOSCA at 2,000 faces (the histogram part, with and
+simplified, shrec07-dev at 2,000 faces and TOSCA at 2,000 faces, and with --tosca-full at full
+resolution too (the histogram part, with and
 without the spectrum channel, and with SGWS fused with SIHKS), then re-implements local
 scaling, the diffusion and the measures in numpy and applies each variant. The first row
 recomputes the defaults and must equal `evaluate`'s own scores; the rest are variants the
@@ -12,7 +13,7 @@ product does not have. Each row prints DCG / NN per set and where T338's first m
 Needs numpy (Debian: python3-numpy) and a build (build/client/shape-client). The global
 k-reciprocal rows take a minute or two each on two cores.
 
-    python3 bench/rerank_study.py [--work DIR] [--seed N] [--rows "NAME;NAME..."]
+    python3 bench/rerank_study.py [--work DIR] [--seed N] [--tosca-full] [--rows "NAME;NAME..."]
 """
 import argparse
 import math
@@ -37,7 +38,7 @@ def unpack(name):
     return out.stdout.strip() if out.returncode == 0 else None
 
 
-def datasets():
+def datasets(full_tosca=False):
     sets = {}
     s11 = os.path.join(SHARED, "shrec11-simplified")
     if os.path.isdir(s11):
@@ -46,6 +47,8 @@ def datasets():
         d = unpack(name)
         if d:
             sets[key] = (d, ["--faces", "2000"])
+    if full_tosca and "TOSCA" in sets:
+        sets["TOSCA full"] = (sets["TOSCA"][0], [])
     return sets
 
 
@@ -290,13 +293,15 @@ def main():
     ap.add_argument("--work", default=os.path.join(HERE, "build", "rerank-study"),
                     help="folder for the matrices; they are kept between runs, so empty it after a rebuild")
     ap.add_argument("--seed", type=int, default=1, help="k-means seed of the vocabularies")
+    ap.add_argument("--tosca-full", action="store_true",
+                    help="also TOSCA at full resolution (its matrices take a few minutes cold)")
     ap.add_argument("--rows", default="", help="substrings of the row names to run, separated by ;")
     ap.add_argument("--client", default=os.path.join(HERE, "build", "client", "shape-client"),
                     help="the shape-client binary that computes the matrices")
     a = ap.parse_args()
     if not os.access(a.client, os.X_OK):
         sys.exit(f"no shape-client at {a.client}: build the project first")
-    sets = datasets()
+    sets = datasets(a.tosca_full)
     if not sets:
         sys.exit("no development data under ../shared/data: nothing to measure")
     os.makedirs(a.work, exist_ok=True)
