@@ -119,8 +119,12 @@ def ranking_scores(L, k, alpha=0.5, mutual=False):
     sigma = sigma if sigma > 0 else 1
     A = np.zeros((n, n), bool)
     A[np.arange(n)[:, None], near] = True
-    E = (A & A.T) if mutual else (A | A.T)
-    W = np.where(E, np.exp(-(L / sigma) ** 2), 0.0)
+    # As the product: an edge either way (or, for the variant, both ways), weighted by the
+    # larger of its two directions' weights, so W is symmetric even where L is not.
+    Wd = np.where(A, np.exp(-(L / sigma) ** 2), 0.0)
+    W = np.maximum(Wd, Wd.T)
+    if mutual:
+        W = np.where(A & A.T, W, 0.0)
     np.fill_diagonal(W, 0)
     d = W.sum(1)
     isd = np.where(d > 0, 1 / np.sqrt(np.maximum(d, 1e-300)), 0)
