@@ -96,14 +96,14 @@ def kth_nearest(H, k):
     return np.sort(Hn, axis=1)[:, k - 1]
 
 
-def local_scale(H, S, k=20, low=None):
-    """H·σ̄/√(σₐσ_b) + S; `low` bounds each σ below at σ̄/low (a variant)."""
+def local_scale(H, S, k=20, low=None, high=None, beta=0.5):
+    """H·(σ̄²/σₐσ_b)^β + S, β = ½ as in the product; the variants bound each σ to
+    [σ̄/low, σ̄·high] or change β."""
     sc = kth_nearest(H, k)
     m = sc[sc > 0].mean()
     sc = np.where(sc > 0, sc, m)
-    if low:
-        sc = np.maximum(sc, m / low)
-    D = np.maximum(H, 0) * m / np.sqrt(np.outer(sc, sc)) + S
+    sc = np.clip(sc, m / low if low else 0, m * high if high else np.inf)
+    D = np.maximum(H, 0) * (m * m / np.outer(sc, sc)) ** beta + S
     np.fill_diagonal(D, 0)
     return D
 
@@ -232,20 +232,20 @@ def rows():
     table += [
         ("SGWS+SIHKS, no local scaling", lambda m: diffuse(m["F"] + m["S"])),
         ("SGWS+SIHKS, sigma clipped to [mean/1.2, 1.2 mean]",
-         lambda m: diffuse(clipped(m["F"], m["S"], 1.2))),
+         lambda m: diffuse(local_scale(m["F"], m["S"], low=1.2, high=1.2))),
         ("the same with the fusion's own spectrum weight",
-         lambda m: diffuse(clipped(m["F"], m["FS"] - m["F"], 1.2))),
+         lambda m: diffuse(local_scale(m["F"], m["FS"] - m["F"], low=1.2, high=1.2))),
         ("SGWS+SIHKS, mutual proximity instead of local scaling",
          lambda m: diffuse(mutual_proximity(m["F"]) + m["S"])),
         ("SGWS+SIHKS, scaled by (mean^2/sigma_a sigma_b)^0.25",
-         lambda m: diffuse(partially_scaled(m["F"], m["S"], 0.25))),
+         lambda m: diffuse(local_scale(m["F"], m["S"], beta=0.25))),
         ("SGWS+SIHKS, scaled by (mean^2/sigma_a sigma_b)^0.35",
-         lambda m: diffuse(partially_scaled(m["F"], m["S"], 0.35))),
+         lambda m: diffuse(local_scale(m["F"], m["S"], beta=0.35))),
         ("SGWS alone, sigma >= mean/1.5", lambda m: diffuse(local_scale(m["H"], m["S"], low=1.5))),
         ("SGWS alone, scaled by (mean^2/sigma_a sigma_b)^0.25",
-         lambda m: diffuse(partially_scaled(m["H"], m["S"], 0.25))),
+         lambda m: diffuse(local_scale(m["H"], m["S"], beta=0.25))),
         ("SGWS alone, scaled by (mean^2/sigma_a sigma_b)^0.35",
-         lambda m: diffuse(partially_scaled(m["H"], m["S"], 0.35))),
+         lambda m: diffuse(local_scale(m["H"], m["S"], beta=0.35))),
         ("SGWS+SIHKS, sigma >= mean/1.5", lambda m: diffuse(local_scale(m["F"], m["S"], low=1.5))),
         ("SGWS+SIHKS, sigma >= mean/1.5, then k-reciprocal k1=10",
          lambda m: kr_then_diffuse(local_scale(m["F"], m["S"], low=1.5), k1=10)),
@@ -261,14 +261,6 @@ def rows():
     return table
 
 
-def partially_scaled(H, S, beta, k=20):
-    sc = kth_nearest(H, k)
-    m = sc.mean()
-    D = np.maximum(H, 0) * (m * m / np.outer(sc, sc)) ** beta + S
-    np.fill_diagonal(D, 0)
-    return D
-
-
 def mutual_proximity(H):
     """Schnitzer et al. 2012, Gaussian: 1 - P(X > d)·P(Y > d) with each row's mean and
     deviation, scaled to H's mean."""
@@ -281,15 +273,6 @@ def mutual_proximity(H):
     M = 1 - (1 - cdf((H - mu[:, None]) / sd[:, None])) * (1 - cdf((H - mu[None, :]) / sd[None, :]))
     np.fill_diagonal(M, 0)
     return M * H[off].mean() / M[off].mean()
-
-
-def clipped(H, S, c, k=20):
-    sc = kth_nearest(H, k)
-    m = sc.mean()
-    sc = np.clip(sc, m / c, m * c)
-    D = np.maximum(H, 0) * m / np.sqrt(np.outer(sc, sc)) + S
-    np.fill_diagonal(D, 0)
-    return D
 
 
 def main():
