@@ -163,7 +163,9 @@ ClientCommand addEvaluateCommand(CLI::App& app) {
                 "(0 = off; through --server the server's --diffuse applies)")
       ->default_val(o.diffusion.neighbours)
       ->check(CLI::Range(0, 100));
-  c->add_option("--diffuse-alpha", o.diffusion.alpha, "Diffusion's alpha, in (0, 1)")
+  c->add_option("--diffuse-alpha", o.diffusion.alpha,
+                "Diffusion's alpha, in (0, 1): how far the ranking spreads along the graph "
+                "(through --server the server's --diffuse-alpha applies)")
       ->default_val(o.diffusion.alpha)
       ->check(CLI::Range(0.01, 0.99));
   c->add_option("--diffuse-pool", o.diffusion.pool, "Nearest shapes that form each query's graph")

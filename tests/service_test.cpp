@@ -399,7 +399,9 @@ TEST(Service, EvaluateThroughTheServerEqualsEvaluateLocal) {
   std::string labels, cla;
   test::writeArticulatedSet(dir, &labels, &cla);
   test::writeText(dir.file("labels.tsv"), labels);
-  ServerProcess server(dir.file("e.db"));
+  // The server's --diffuse-alpha reaches its rankings: the local evaluation below uses the
+  // same non-default value, and the query's distances must equal its matrix.
+  ServerProcess server(dir.file("e.db"), {"--diffuse-alpha", "0.6"});
   // Ingest in parallel through the client first (ids in no particular order), then let
   // evaluate --server find them already stored.
   std::string out;
@@ -416,8 +418,9 @@ TEST(Service, EvaluateThroughTheServerEqualsEvaluateLocal) {
             0)
       << out;
   const auto remote = nlohmann::json::parse(out);
-  ASSERT_EQ(runClient("evaluate " + dir.path().string() + " --local --no-cache --vocab 16 --json" +
-                          " --matrix " + dir.file("D.txt"),
+  ASSERT_EQ(runClient("evaluate " + dir.path().string() +
+                          " --local --no-cache --vocab 16 --diffuse-alpha 0.6 --json --matrix " +
+                          dir.file("D.txt"),
                       &out),
             0)
       << out;

@@ -18,7 +18,7 @@ namespace shape {
 
 struct DiffusionOptions {
   int neighbours = 0;  // k of the graph's k-nearest-neighbour edges; 0 = no diffusion
-  double alpha = 0.5;  // in (0, 1): how far the ranking spreads along the graph
+  double alpha = 0.7;  // in (0, 1): how far the ranking spreads along the graph
   int pool = 50;       // the query's nearest candidates that form the graph
 };
 

@@ -38,8 +38,9 @@ struct RetrievalOptions {
   // default: diffusion re-ranking measured better on every development set.
   int query_expansion = 0;
   // Diffusion re-ranking of the (expanded) distances over the query's 100 nearest, 10
-  // neighbours per node, α = 0.5 (retrieval/diffusion.h). A query-time option too.
-  DiffusionOptions diffusion{10, 0.5, 100};
+  // neighbours per node, α = 0.7 (retrieval/diffusion.h; docs/design.md "Diffusion's α").
+  // A query-time option too.
+  DiffusionOptions diffusion{10, 0.7, 100};
   // Local scaling of the histogram distances before any re-ranking: each shape's σ is its
   // histogram distance to its local_scale-th nearest other shape (retrieval/local_scale.h);
   // 0 = off. Not in the paper (docs/design.md "Local scaling"). A query-time option too.
