@@ -9,11 +9,14 @@ without the spectrum channel, and with SGWS fused with SIHKS), then re-implement
 scaling, the diffusion and the measures in numpy and applies each variant. The first row
 recomputes the defaults and must equal `evaluate`'s own scores; the rest are variants the
 product does not have. Each row prints DCG / NN per set and where T338's first man ranks.
+--alpha sets the diffusion's α of every row (default 0.7, the product's; the numbers in
+docs/design.md's section on this study were measured with 0.5, the default then).
 
 Needs numpy (Debian: python3-numpy) and a build (build/client/shape-client). The global
 k-reciprocal rows take a minute or two each on two cores.
 
-    python3 bench/rerank_study.py [--work DIR] [--seed N] [--tosca-full] [--rows "NAME;NAME..."]
+    python3 bench/rerank_study.py [--work DIR] [--seed N] [--alpha A] [--tosca-full]
+        [--rows "NAME;NAME..."]
 """
 import argparse
 import math
@@ -28,6 +31,7 @@ except ImportError:
 
 HERE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SHARED = os.path.join(HERE, "..", "shared", "data")
+ALPHA = 0.7  # the diffusion's α, as the product's default; main() sets it from --alpha
 
 
 def unpack(name):
@@ -108,7 +112,8 @@ def local_scale(H, S, k=20, low=None, high=None, beta=0.5):
     return D
 
 
-def ranking_scores(L, k, alpha=0.5, mutual=False):
+def ranking_scores(L, k, alpha=None, mutual=False):
+    alpha = ALPHA if alpha is None else alpha
     n = len(L)
     k = min(k, n - 1)
     Lx = L.copy()
@@ -276,16 +281,20 @@ def mutual_proximity(H):
 
 
 def main():
+    global ALPHA
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--work", default=os.path.join(HERE, "build", "rerank-study"),
                     help="folder for the matrices; they are kept between runs, so empty it after a rebuild")
     ap.add_argument("--seed", type=int, default=1, help="k-means seed of the vocabularies")
+    ap.add_argument("--alpha", type=float, default=ALPHA,
+                    help="the diffusion's alpha in every row (the product's default: %(default)s)")
     ap.add_argument("--tosca-full", action="store_true",
                     help="also TOSCA at full resolution (its matrices take a few minutes cold)")
     ap.add_argument("--rows", default="", help="substrings of the row names to run, separated by ;")
     ap.add_argument("--client", default=os.path.join(HERE, "build", "client", "shape-client"),
                     help="the shape-client binary that computes the matrices")
     a = ap.parse_args()
+    ALPHA = a.alpha
     if not os.access(a.client, os.X_OK):
         sys.exit(f"no shape-client at {a.client}: build the project first")
     sets = datasets(a.tosca_full)
