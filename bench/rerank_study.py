@@ -12,8 +12,8 @@ product does not have. Each row prints DCG / NN per set and where T338's first m
 --alpha sets the diffusion's α of every row (default 0.7, the product's; the numbers in
 docs/design.md's section on this study were measured with 0.5, the default then).
 
-Needs numpy (Debian: python3-numpy) and a build (build/client/shape-client). The global
-k-reciprocal rows take a minute or two each on two cores.
+Needs numpy (Debian: python3-numpy) and a build (build/client/shape-client). Once the
+matrices exist, all rows take about 7 minutes on two cores.
 
     python3 bench/rerank_study.py [--work DIR] [--seed N] [--alpha A] [--tosca-full]
         [--rows "NAME;NAME..."]

@@ -34,6 +34,8 @@ rows=(
   "local scaling by the 10th nearest|--local-scale 10"
   "local scaling by the 40th nearest|--local-scale 40"
   "no diffusion (local scaling only)|--diffuse 0"
+  "diffusion's alpha 0.5 (the earlier value)|--diffuse-alpha 0.5"
+  "diffusion's alpha 0.8|--diffuse-alpha 0.8"
 )
 # SHAPE_TABLE_ROWS="3 4" prints only those rows (1-based), e.g. to add rows to a table;
 # SHAPE_TABLE_COLUMNS="1 2 4" computes only those columns (the others print "—").
