@@ -164,7 +164,7 @@ ClientCommand addEvaluateCommand(CLI::App& app) {
       ->default_val(o.diffusion.neighbours)
       ->check(CLI::Range(0, 100));
   c->add_option("--diffuse-alpha", o.diffusion.alpha,
-                "Diffusion's alpha, in (0, 1): how far the ranking spreads along the graph "
+                "Diffusion's alpha (0.01 to 0.99): how far the ranking spreads along the graph "
                 "(through --server the server's --diffuse-alpha applies)")
       ->default_val(o.diffusion.alpha)
       ->check(CLI::Range(0.01, 0.99));

@@ -175,7 +175,7 @@ void addServerFlags(CLI::App& app, ServerFlags& f) {
       ->default_val(options.pipeline.diffusion.neighbours)
       ->check(CLI::Range(0, 100));
   app.add_option("--diffuse-alpha", options.pipeline.diffusion.alpha,
-                 "Diffusion's alpha, in (0, 1): how far the ranking spreads along the graph")
+                 "Diffusion's alpha (0.01 to 0.99): how far the ranking spreads along the graph")
       ->default_val(options.pipeline.diffusion.alpha)
       ->check(CLI::Range(0.01, 0.99));
   app.add_option("--diffuse-pool", options.pipeline.diffusion.pool,
