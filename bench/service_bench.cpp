@@ -15,7 +15,8 @@
 //      seconds, printed beside each by-id line, separate the server's work from the wait).
 // Usage: shape-bench-service DATASET [--jobs 2] [--total 100000] [--queries 1000]
 //        [--mesh-queries 200] [--index auto|kdtree|kmeans] [--checks N] [--candidates N]
-//        [--expand M] [--diffuse N] [--local-scale N] [--descriptor D] [--keep-db PATH]
+//        [--expand M] [--diffuse N] [--diffuse-alpha A] [--local-scale N] [--descriptor D]
+//        [--keep-db PATH]
 //        [--restart [--deletes 1000] [--inserts 1000]]
 #include <grpcpp/grpcpp.h>
 #include <signal.h>
@@ -439,7 +440,7 @@ int main(int argc, char** argv) {
   if (argc < 2 || std::string(argv[1]) == "--help") {
     std::cerr << "usage: shape-bench-service DATASET [--jobs 2] [--total 100000] [--queries 1000]"
                  " [--mesh-queries 200] [--index auto|kdtree|kmeans] [--checks N] [--candidates N] "
-                 "[--expand M] [--diffuse N] [--local-scale N]\n"
+                 "[--expand M] [--diffuse N] [--diffuse-alpha A] [--local-scale N]\n"
                  "       [--descriptor sgws|sgws+sihks|...] [--vocab WORDS]\n"
                  "       [--keep-db PATH] [--restart [--deletes 1000] [--inserts 1000]]\n";
     return 2;
@@ -492,6 +493,8 @@ int main(int argc, char** argv) {
       options.pipeline.query_expansion = std::stoi(v);
     else if (f == "--diffuse")
       options.pipeline.diffusion.neighbours = std::stoi(v);
+    else if (f == "--diffuse-alpha")
+      options.pipeline.diffusion.alpha = std::stod(v);
     else if (f == "--local-scale")
       options.pipeline.local_scale = std::stoi(v);
     else if (f == "--descriptor")

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "collection/collection.h"
+#include "index/index.h"
 #include "mesh/primitives.h"
 #include "test_util.h"
 
@@ -281,6 +282,47 @@ TEST(Collection, LocalScalesAfterIngestsAndDeletesEqualAFreshComputation) {
     }
   }
   EXPECT_TRUE(differs);
+  fs::remove_all(dir);
+}
+
+// Above the exact-search threshold an approximate search scores max(candidates, 20 × (top_k
+// + 1), 3 × the diffusion's pool) shapes; a collection no larger than that is scored whole.
+// 50 tori with a pool of 20 (so 60 to score) are scored whole with diffusion, and through
+// the tree (at most 40 proposed) without it.
+TEST(Collection, AnApproximateSearchScoresThreeTimesTheDiffusionsPool) {
+  const fs::path dir = fs::temp_directory_path() / ("scored-test-" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string db = (dir / "a.db").string();
+  CollectionOptions options;
+  options.index.kind = IndexKind::kKMeans;
+  options.candidates = 1;
+  options.pipeline.local_scale = 0;       // no neighbour-graph walk: only the search scores
+  options.pipeline.pyramid.spectrum = 0;  // no spectrum probe beside the tree
+  options.pipeline.vocabulary.size = 8;
+  options.pipeline.vocabulary.restarts = 1;
+  options.pipeline.diffusion = DiffusionOptions{2, 0.7, 20};
+  constexpr int kShapes = 50;
+  std::vector<int64_t> ids;
+  {
+    Collection c(db, options);
+    for (int i = 0; i < kShapes; ++i) {
+      IngestInput in;
+      in.name = "torus-" + std::to_string(i) + ".off";
+      in.bytes = test::offBytes(torus(1.0, 0.22 + 0.004 * i, 10 + i % 5, 6 + i % 3));
+      ids.push_back(c.ingest(in).id);
+    }
+    c.train({});
+    EXPECT_EQ(c.queryById(ids[0], 1).candidates, kShapes - 1);
+  }
+  CollectionOptions plain = options;
+  plain.pipeline.diffusion.neighbours = 0;
+  {
+    Collection c(db, plain);
+    const QueryResult r = c.queryById(ids[0], 1);
+    EXPECT_GT(r.candidates, 0);
+    EXPECT_LE(r.candidates, 40);
+  }
   fs::remove_all(dir);
 }
 

@@ -413,7 +413,10 @@ QueryResult Collection::rank(const PyramidRef& query, int64_t exclude, int top_k
   const DiffusionOptions& diffusion = options_.pipeline.diffusion;
   const int diffused = diffusion.neighbours > 0 ? diffusion.pool : 0;
   params.sorted = std::max({top_k, m, diffused});
-  params.pool = std::max({options_.candidates, 20 * (top_k + (exclude ? 1 : 0)), diffused});
+  // An approximate search scores at least three times the diffusion's pool: the diffusion
+  // reads the pool's whole graph, so a member the search misses moves answers well inside the
+  // top 10 (docs/design.md "Index"). Exact searches score every shape anyway.
+  params.pool = std::max({options_.candidates, 20 * (top_k + (exclude ? 1 : 0)), 3 * diffused});
   params.exclude = exclude;
   params.exact = exact;
   std::vector<Candidate> scored = index_->search(query, params);
