@@ -114,6 +114,9 @@ TEST_P(Concurrency, IngestQueryDeleteAndTrainAtOnce) {
   CollectionOptions options;
   options.index.kind = c.kind;
   options.candidates = c.candidates;
+  // A search scores at least 3 × the diffusion's pool; 40 keeps that at 20 × (kTopK + 1) = 120,
+  // so the FLANN case's queries search the tree once more than 120 shapes are live.
+  options.pipeline.diffusion.pool = 40;
   const std::vector<PoolMesh> pool = torusPool(400);
   const std::string hot = offBytes(torus(1.0, 0.42, 13, 7));
   const std::string probe = offBytes(torus(1.0, 0.38, 17, 8));
