@@ -216,6 +216,14 @@ std::vector<std::pair<int64_t, double>> ranking(Collection& c, int64_t id) {
 // Shapes ingested after training and shapes deleted update the stored lists so that every
 // query ranks as in a collection whose lists are all computed afresh; a restart reads the
 // lists back instead of computing them.
+// Stores the i-th torus of tube radius r (10 + i % 5 by 6 + i % 3 vertices); returns its id.
+int64_t ingestTorus(Collection& c, int i, double r) {
+  IngestInput in;
+  in.name = "torus-" + std::to_string(i) + ".off";
+  in.bytes = test::offBytes(torus(1.0, r, 10 + i % 5, 6 + i % 3));
+  return c.ingest(in).id;
+}
+
 TEST(Collection, LocalScalesAfterIngestsAndDeletesEqualAFreshComputation) {
   const fs::path dir = fs::temp_directory_path() / ("local-scale-test-" + std::to_string(getpid()));
   fs::remove_all(dir);
@@ -227,10 +235,7 @@ TEST(Collection, LocalScalesAfterIngestsAndDeletesEqualAFreshComputation) {
   options.pipeline.vocabulary.restarts = 1;
   std::vector<int64_t> ids;
   auto ingest = [&](Collection& c, int i) {
-    IngestInput in;
-    in.name = "torus-" + std::to_string(i) + ".off";
-    in.bytes = test::offBytes(torus(1.0, 0.25 + 0.02 * (i % 7), 10 + i % 5, 6 + i % 3));
-    ids.push_back(c.ingest(in).id);
+    ids.push_back(ingestTorus(c, i, 0.25 + 0.02 * (i % 7)));
   };
   std::vector<std::vector<std::pair<int64_t, double>>> before;
   {
@@ -290,10 +295,8 @@ TEST(Collection, LocalScalesAfterIngestsAndDeletesEqualAFreshComputation) {
 // 50 tori with a pool of 20 (so 60 to score) are scored whole with diffusion, and through
 // the tree (at most 40 proposed) without it.
 TEST(Collection, AnApproximateSearchScoresThreeTimesTheDiffusionsPool) {
-  const fs::path dir = fs::temp_directory_path() / ("scored-test-" + std::to_string(getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  const std::string db = (dir / "a.db").string();
+  test::TempDir dir("scored");
+  const std::string db = dir.file("a.db");
   CollectionOptions options;
   options.index.kind = IndexKind::kKMeans;
   options.candidates = 1;
@@ -306,12 +309,7 @@ TEST(Collection, AnApproximateSearchScoresThreeTimesTheDiffusionsPool) {
   std::vector<int64_t> ids;
   {
     Collection c(db, options);
-    for (int i = 0; i < kShapes; ++i) {
-      IngestInput in;
-      in.name = "torus-" + std::to_string(i) + ".off";
-      in.bytes = test::offBytes(torus(1.0, 0.22 + 0.004 * i, 10 + i % 5, 6 + i % 3));
-      ids.push_back(c.ingest(in).id);
-    }
+    for (int i = 0; i < kShapes; ++i) ids.push_back(ingestTorus(c, i, 0.22 + 0.004 * i));
     c.train({});
     EXPECT_EQ(c.queryById(ids[0], 1).candidates, kShapes - 1);
   }
@@ -323,7 +321,6 @@ TEST(Collection, AnApproximateSearchScoresThreeTimesTheDiffusionsPool) {
     EXPECT_GT(r.candidates, 0);
     EXPECT_LE(r.candidates, 40);
   }
-  fs::remove_all(dir);
 }
 
 }  // namespace
