@@ -506,7 +506,8 @@ int main(int argc, char** argv) {
       return 2;
     }
     if (f == "--index" || f == "--checks" || f == "--candidates" || f == "--expand" ||
-        f == "--descriptor" || f == "--vocab" || f == "--local-scale") {
+        f == "--diffuse" || f == "--diffuse-alpha" || f == "--descriptor" || f == "--vocab" ||
+        f == "--local-scale") {
       forward.push_back(f);
       forward.push_back(v);
     }
