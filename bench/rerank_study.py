@@ -263,7 +263,21 @@ def rows():
         ("SGWS+SIHKS, sigma >= mean/1.5, then k-reciprocal k1=15",
          lambda m: kr_then_diffuse(local_scale(m["F"], m["S"], low=1.5), k1=15)),
     ]
+    for k in (40, 60):
+        table.append((f"SGWS+SIHKS, local scaling's k={k}, spectrum x2",
+                      lambda m, k=k: diffuse(local_scale(m["F"], 2 * m["S"], k=k))))
+    for w in (0.5, 1, 2):
+        table.append((f"defaults + {w} x SGWS+SIHKS scaled with k=60 (in SGWS's units)",
+                      lambda m, w=w: diffuse(ls(m) + w * fused_term(m, 60))))
     return table
+
+
+def fused_term(m, k):
+    """The fusion's histogram part, locally scaled with k, in the units of SGWS's (the ratio of
+    their mean off-diagonal distances)."""
+    off = ~np.eye(len(m["F"]), dtype=bool)
+    r = m["H"][off].mean() / m["F"][off].mean()
+    return r * local_scale(m["F"], np.zeros_like(m["F"]), k=k)
 
 
 def mutual_proximity(H):
