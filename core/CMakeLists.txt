@@ -48,7 +48,7 @@ add_library(shape_bof
   bof/pyramid.cpp
   bof/fused_pyramid.cpp
   bof/spectrum_channel.cpp)
-target_link_libraries(shape_bof PUBLIC shape_util Eigen3::Eigen PRIVATE OpenMP::OpenMP_CXX)
+target_link_libraries(shape_bof PUBLIC shape_util Eigen3::Eigen PRIVATE shape_spectral OpenMP::OpenMP_CXX)
 shape_warnings(shape_bof)
 
 # The feature structural graph descriptor and its uses (Xia & Hao).

@@ -282,10 +282,13 @@ TEST(SpectrumChannel, EntriesAreWeightedLogEigenvaluesOverTheirIndex) {
   const Eigen::VectorXd t = spectrumEntries(lambda, 2, 1.0);
   ASSERT_EQ(t.size(), 3);
   EXPECT_EQ(t[0], 2);
-  // Near-zero eigenvalues (a surface in pieces) stay finite.
-  Eigen::VectorXd pieces(3);
-  pieces << 0.0, -1e-15, 4.0;
-  EXPECT_TRUE(spectrumEntries(pieces, 2, 1.0).allFinite());
+  // A surface in two pieces has two zeros; both are left out, and the terms are those of
+  // the nonzero eigenvalues as on one piece.
+  Eigen::VectorXd pieces(5);
+  pieces << -1e-13, 1e-13, e, e * e, std::pow(e, 6);
+  const Eigen::VectorXd p = spectrumEntries(pieces, 5, 2.0);
+  EXPECT_TRUE(p.allFinite());
+  EXPECT_EQ((p - s).cwiseAbs().maxCoeff(), 0);
   EXPECT_EQ(spectrumLength(0), 0);
 }
 
@@ -403,6 +406,26 @@ TEST(SpectrumChannel, PosesOfOneShapeAreNearerThanOtherShapes) {
                         thin = entries(0.2, 3.0, 0.0, 20, 48);
   EXPECT_LT(spectrumDistance(straight, bent), 0.5 * spectrumDistance(straight, thin));
   EXPECT_LT(spectrumDistance(straight, bent), 0.5 * spectrumDistance(bent, thin));
+}
+
+TEST(SpectrumChannel, DebrisBesideAShapeLeavesItsTermsAsTheyWere) {
+  // A speck (a sphere 0.03 across) beside a capsule: the union's spectrum is the capsule's,
+  // with a second zero and the speck's own eigenvalues far above the 30 terms compared.
+  RetrievalOptions o;
+  o.eigen.k = 40;
+  o.pyramid.spectrum = 30;
+  auto entries = [&](const Mesh& m) {
+    PreparedMesh p = prepareMesh(m, o.prepare);
+    return spectrumEntries(computeShapeSpectrum(p.mesh, o).values, o.pyramid.spectrum, 1.0);
+  };
+  const Mesh body = capsule(0.45, 1.2, 20, 48);
+  const Mesh speck = test::rigidScaled(icosphere(1), Eigen::Matrix3d::Identity(), 0.015,
+                                       Eigen::RowVector3d::Zero());
+  const Eigen::VectorXd alone = entries(body),
+                        with_speck = entries(test::disjointUnion({body, speck})),
+                        thin = entries(capsule(0.2, 3.0, 20, 48));
+  EXPECT_EQ(with_speck[0], alone[0]);
+  EXPECT_LT(spectrumDistance(alone, with_speck), 0.05 * spectrumDistance(alone, thin));
 }
 
 // The eigenpairs a mesh resolves: wavelength 2π/√λ of at least s mean edges. Spheres of

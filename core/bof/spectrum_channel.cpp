@@ -3,14 +3,19 @@
 #include <algorithm>
 #include <cmath>
 
+#include "spectral/eigenbasis.h"
+
 namespace shape {
 
 Eigen::VectorXd spectrumEntries(const Eigen::VectorXd& eigenvalues, int terms, double weight) {
   Eigen::VectorXd out = Eigen::VectorXd::Zero(spectrumLength(terms));
   if (terms <= 0) return out;
-  const int n = std::clamp(static_cast<int>(eigenvalues.size()) - 1, 0, terms);
+  // One zero per connected piece; entry i reads eigenvalue skip + i.
+  const int skip = std::max(zeroEigenvalues(eigenvalues), 1) - 1;
+  const int n = std::clamp(static_cast<int>(eigenvalues.size()) - 1 - skip, 0, terms);
   out[0] = n;
-  for (int i = 1; i <= n; ++i) out[i] = weight * std::log(std::max(eigenvalues[i], 1e-9)) / i;
+  for (int i = 1; i <= n; ++i)
+    out[i] = weight * std::log(std::max(eigenvalues[skip + i], 1e-9)) / i;
   return out;
 }
 

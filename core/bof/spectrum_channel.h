@@ -5,7 +5,11 @@
 // only how often each local signature occurs.
 //
 // A shape's vector carries it after the pyramid's partitions: first the number n of terms,
-// then log λ_i / i for i = 1..n (λ_0 ≈ 0 left out), multiplied by the channel's weight. Two
+// then log λ_i / i for i = 1..n (λ_0 ≈ 0 left out), multiplied by the channel's weight. A
+// surface in c pieces has the eigenvalue 0 c times (a constant on each piece) and otherwise
+// the union of its pieces' spectra, so all c zeros are left out: a speck of debris beside a
+// body (whose own nonzero eigenvalues lie far up, as it is small) leaves the body's terms as
+// they were. Two
 // shapes are compared over the terms both have: Σ_{i ≤ min(n_a, n_b)} |t_a,i − t_b,i|, an
 // L1 distance of log-eigenvalues weighted by 1/i (the upper spectrum, more sensitive to the
 // mesh, counts less).
@@ -19,8 +23,8 @@ namespace shape {
 inline int spectrumLength(int terms) { return terms > 0 ? terms + 1 : 0; }
 
 // The channel's entries of a shape with these eigenvalues (ascending, λ_0 first), weight w:
-// n = min(terms, eigenvalues − 1) terms, the rest 0. Eigenvalues below 1e-9 are read as
-// 1e-9 (a disconnected surface has several near-zero ones), so every entry is finite.
+// with z = max(1, zeroEigenvalues(eigenvalues)), n = min(terms, eigenvalues − z) terms
+// log λ_{z−1+i} / i, the rest 0.
 Eigen::VectorXd spectrumEntries(const Eigen::VectorXd& eigenvalues, int terms, double weight);
 
 // The distance between two shapes' channel entries (spectrumLength(terms) long each).

@@ -246,10 +246,17 @@ Eigenbasis computeEigenbasis(const Mesh& mesh, const EigenOptions& options,
   return computeEigenbasis(cotanStiffness(mesh), lumpedMass(mesh, options.mass), options, cancel);
 }
 
+int zeroEigenvalues(const Eigen::VectorXd& values) {
+  if (values.size() == 0) return 0;
+  const double top = values[values.size() - 1];
+  int z = 0;
+  while (z < values.size() && values[z] <= 1e-8 * top) ++z;
+  return z;
+}
+
 double firstNonZeroEigenvalue(const Eigenbasis& basis) {
-  const double top = basis.values[basis.size() - 1];
-  for (int l = 0; l < basis.size(); ++l)
-    if (basis.values[l] > 1e-8 * top) return basis.values[l];
+  const int z = zeroEigenvalues(basis.values);
+  if (z < basis.size()) return basis.values[z];
   throw Error(ErrorCode::kNumericalFailure,
               "every computed eigenvalue is zero: compute more eigenpairs (k)");
 }

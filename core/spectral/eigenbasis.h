@@ -64,6 +64,11 @@ struct Eigenbasis {
 Eigenbasis computeEigenbasis(const Mesh& mesh, const EigenOptions& options = {},
                              const Cancellation& cancel = {});
 
+// How many of the ascending eigenvalues are zero up to rounding, i.e. at most 1e-8 of the
+// largest: one per connected piece of the mesh (each piece's constant), when the solve found
+// them all. 0 for an empty vector.
+int zeroEigenvalues(const Eigen::VectorXd& values);
+
 // The smallest non-zero eigenvalue (the first one above 1e-8 λ_k): λ_2 on a connected mesh,
 // the first non-constant one on a mesh of several components. Throws
 // Error(kNumericalFailure) when every computed eigenvalue is zero.
