@@ -9,7 +9,7 @@ FOLDER --local [flags]` and prints the overall NN, FT, ST, E and DCG. The varian
 as it is, one piece 2 % of the bounding box's diagonal across, three such pieces (2 %, 2.6 %,
 3.2 %), and one ball 10 % across (a second object more than a speck).
 
-    python3 bench/debris_study.py [--client build/client/shape-client] [--flags "..."]
+    python3 bench/debris_study.py [--client build/client/shape-client] [--flags="..."]
 
 Needs only Python 3 and a build; about 10 s per variant.
 """
@@ -91,7 +91,8 @@ def make_variant(folder, fractions):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--client", default=os.path.join(HERE, "build", "client", "shape-client"))
-    ap.add_argument("--flags", default="", help="more flags for evaluate, e.g. \"--spectrum 0\"")
+    ap.add_argument("--flags", default="",
+                    help="more flags for evaluate, e.g. --flags=\"--spectrum 0\"")
     a = ap.parse_args()
     if not os.path.isdir(SHREC):
         sys.exit(f"no SHREC'11 data at {SHREC}: nothing to measure")
