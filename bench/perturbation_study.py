@@ -1,20 +1,25 @@
 #!/usr/bin/env python3
-"""Retrieval of shapes that come with debris: SHREC'11-simplified with one mesh of each class
-given extra disconnected pieces (docs/design.md, "Spectrum channel").
+"""Retrieval of shapes sent as a real client might: SHREC'11-simplified with the first mesh of
+each class (30 of 600) changed, then `shape-client evaluate FOLDER --local [flags]`
+(docs/benchmarks.md, "Perturbed meshes").
 
-For each variant the script writes a copy of the data set to a temporary folder (deleted at
-the end) in which the first mesh of every class (30 of 600) carries one or more small
-icospheres (12 vertices each) beside its bounding box, then runs `shape-client evaluate
-FOLDER --local [flags]` and prints the overall NN, FT, ST, E and DCG. The variants: the data
-as it is, one piece 2 % of the bounding box's diagonal across, three such pieces (2 %, 2.6 %,
-3.2 %), and one ball 10 % across (a second object more than a speck).
+Each variant is a copy of the data set in a temporary folder (deleted at the end); the
+script prints the overall NN, FT, ST, E and DCG of each. The variants:
+- debris: one or more icospheres (12 vertices each) 0.2 diagonals beyond the bounding box,
+  2 % of its diagonal in radius (three: 2 %, 2.6 %, 3.2 %), or one ball 10 % (a second object);
+- resolution: every triangle split in four, once (1,000 faces) or twice (8,000 faces), the
+  same surface;
+- noise: each coordinate moved by a Gaussian of 0.1 or 0.3 mean edge lengths (seed 1);
+- a hole: the faces nearest to one vertex removed, 2 % or 10 % of them (seed 2).
 
-    python3 bench/debris_study.py [--client build/client/shape-client] [--flags="..."]
+    python3 bench/perturbation_study.py [--client build/client/shape-client] [--flags="..."]
+        [--only "NAME;NAME..."]
 
-Needs only Python 3 and a build; about 10 s per variant.
+Needs only Python 3 and a build; about 10 s per variant (the 8,000-face one, a minute).
 """
 import argparse
 import math
+import random
 import os
 import shutil
 import subprocess
@@ -70,17 +75,64 @@ def write_off(path, V, F):
         f.writelines(f"{len(c)} {' '.join(map(str, c))}\n" for c in F)
 
 
-def make_variant(folder, fractions):
+def subdivided(V, F, times):
+    """Every triangle split in four at its edges' midpoints, `times` times."""
+    for _ in range(times):
+        V, out, mid = list(V), [], {}
+
+        def m(a, b):
+            key = (min(a, b), max(a, b))
+            if key not in mid:
+                mid[key] = len(V)
+                V.append(tuple((x + y) / 2 for x, y in zip(V[a], V[b])))
+            return mid[key]
+
+        for a, b, c in F:
+            ab, bc, ca = m(a, b), m(b, c), m(c, a)
+            out += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
+        F = out
+    return V, F
+
+
+def noisy(V, F, sigma):
+    rng = random.Random(1)
+    h = sum(math.dist(V[f[0]], V[f[1]]) for f in F) / len(F)
+    return [tuple(x + rng.gauss(0, sigma * h) for x in v) for v in V], F
+
+
+def holed(V, F, share):
+    rng = random.Random(2)
+    c = V[rng.randrange(len(V))]
+    d = [math.dist([sum(V[i][k] for i in f) / 3 for k in range(3)], c) for f in F]
+    drop = set(sorted(range(len(F)), key=d.__getitem__)[:int(share * len(F))])
+    return V, [f for i, f in enumerate(F) if i not in drop]
+
+
+VARIANTS = [
+    ("as it is", None),
+    ("debris: one piece 2 % across", lambda V, F: with_debris(V, F, [0.02])),
+    ("debris: three pieces 2-3.2 % across", lambda V, F: with_debris(V, F, [0.02, 0.026, 0.032])),
+    ("debris: one ball 10 % across", lambda V, F: with_debris(V, F, [0.1])),
+    ("resolution: subdivided once", lambda V, F: subdivided(V, F, 1)),
+    ("resolution: subdivided twice", lambda V, F: subdivided(V, F, 2)),
+    ("noise 0.1 edge", lambda V, F: noisy(V, F, 0.1)),
+    ("noise 0.3 edge", lambda V, F: noisy(V, F, 0.3)),
+    ("a hole of 2 % of the faces", lambda V, F: holed(V, F, 0.02)),
+    ("a hole of 10 % of the faces", lambda V, F: holed(V, F, 0.10)),
+]
+
+
+def make_variant(folder, change):
     os.makedirs(os.path.join(folder, "meshes"))
     seen, rows = set(), []
     with open(os.path.join(SHREC, "labels.tsv")) as f:
         labels = [line.rstrip("\n").split("\t") for line in f if line.strip()]
     for name, label in labels:
         src = os.path.join(SHREC, "meshes", name)
-        if fractions and label not in seen:
+        if change and label not in seen:
             seen.add(label)
-            name = os.path.splitext(name)[0] + "_debris.off"
-            write_off(os.path.join(folder, "meshes", name), *with_debris(*read_obj(src), fractions))
+            name = os.path.splitext(name)[0] + "_changed.off"
+            write_off(os.path.join(folder, "meshes", name), *change(*read_obj(src)))
         else:
             shutil.copy(src, os.path.join(folder, "meshes", name))
         rows.append(f"{name}\t{label}\n")
@@ -93,19 +145,20 @@ def main():
     ap.add_argument("--client", default=os.path.join(HERE, "build", "client", "shape-client"))
     ap.add_argument("--flags", default="",
                     help="more flags for evaluate, e.g. --flags=\"--spectrum 0\"")
+    ap.add_argument("--only", default="", help="substrings of the variants to run, separated by ;")
     a = ap.parse_args()
     if not os.path.isdir(SHREC):
         sys.exit(f"no SHREC'11 data at {SHREC}: nothing to measure")
     if not os.access(a.client, os.X_OK):
         sys.exit(f"no shape-client at {a.client}: build the project first")
-    variants = [("as it is", []), ("one piece 2 % across", [0.02]),
-                ("three pieces 2-3.2 % across", [0.02, 0.026, 0.032]),
-                ("one ball 10 % across", [0.1])]
+    wanted = [w for w in a.only.split(";") if w]
     print("variant | NN | FT | ST | E | DCG")
-    with tempfile.TemporaryDirectory(prefix="debris-study-") as tmp:
-        for i, (name, fractions) in enumerate(variants):
+    with tempfile.TemporaryDirectory(prefix="perturbation-study-") as tmp:
+        for i, (name, change) in enumerate(VARIANTS):
+            if wanted and not any(w in name for w in wanted):
+                continue
             folder = os.path.join(tmp, str(i))
-            make_variant(folder, fractions)
+            make_variant(folder, change)
             out = subprocess.run([a.client, "evaluate", folder, "--local"] + a.flags.split(),
                                  capture_output=True, text=True, check=True).stdout
             overall = next(line for line in out.splitlines() if line.startswith("overall"))
