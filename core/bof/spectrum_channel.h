@@ -5,14 +5,15 @@
 // only how often each local signature occurs.
 //
 // A shape's vector carries it after the pyramid's partitions: first the number n of terms,
-// then log λ_i / i for i = 1..n (λ_0 ≈ 0 left out), multiplied by the channel's weight. A
-// surface in c pieces has the eigenvalue 0 c times (a constant on each piece) and otherwise
-// the union of its pieces' spectra, so all c zeros are left out: a speck of debris beside a
-// body (whose own nonzero eigenvalues lie far up, as it is small) leaves the body's terms as
-// they were. Two
+// then log λ_i / i for i = 1..n (λ_0 ≈ 0 left out), multiplied by the channel's weight. Two
 // shapes are compared over the terms both have: Σ_{i ≤ min(n_a, n_b)} |t_a,i − t_b,i|, an
 // L1 distance of log-eigenvalues weighted by 1/i (the upper spectrum, more sensitive to the
 // mesh, counts less).
+//
+// A surface in c pieces has the eigenvalue 0 c times (a constant on each piece) and otherwise
+// the union of its pieces' spectra, so all c zeros are left out: a speck of debris beside a
+// body (whose own nonzero eigenvalues lie far up, as it is small) leaves the body's terms as
+// they were.
 #pragma once
 
 #include <Eigen/Core>
