@@ -15,12 +15,12 @@ script prints the overall NN, FT, ST, E and DCG of each. The variants:
     python3 bench/perturbation_study.py [--client build/client/shape-client] [--flags="..."]
         [--only "NAME;NAME..."]
 
-Needs only Python 3 and a build; about 10 s per variant (the 8,000-face one, a minute).
+Needs only Python 3 and a build; all ten take about 72 s on two cores.
 """
 import argparse
 import math
-import random
 import os
+import random
 import shutil
 import subprocess
 import sys
