@@ -13,6 +13,7 @@
 #include "bof/vocabulary.h"
 #include "mesh/prepare_mesh.h"
 #include "mesh/primitives.h"
+#include "mesh/read_mesh.h"
 #include "mesh/write_mesh.h"
 #include "retrieval/dataset.h"
 #include "retrieval/diffusion.h"
@@ -705,6 +706,25 @@ TEST(Evaluation, SyntheticArticulatedSetIsRetrievedPerfectly) {
   test::writeText(dir.file("labels.tsv"), labels);
   const Dataset ds = readDataset(dir.path().string());
   ASSERT_EQ(ds.items.size(), 12u);
+  RetrievalOptions o;
+  o.vocabulary.size = 16;
+  const EvaluationResult r = evaluateDataset(ds, o, SpectrumCache(""));
+  EXPECT_DOUBLE_EQ(r.report.overall.nn, 1.0);
+  EXPECT_GT(r.report.overall.dcg, 0.9);
+}
+
+TEST(Evaluation, ShapesWithDebrisAreStillRetrievedPerfectly) {
+  // One pose of each class gets a speck beside it (a sphere 0.04 across): a mesh in two
+  // pieces, whose spectrum has a second zero.
+  test::TempDir dir("debris");
+  std::string labels, cla;
+  test::writeArticulatedSet(dir, &labels, &cla);
+  test::writeText(dir.file("labels.tsv"), labels);
+  const Mesh speck = test::rigidScaled(icosphere(1), Eigen::Matrix3d::Identity(), 0.02,
+                                       Eigen::RowVector3d::Zero());
+  for (const char* name : {"T0.off", "T5.off", "T10.off"})
+    writeMesh(dir.file(name), test::disjointUnion({readMesh(dir.file(name)), speck}));
+  const Dataset ds = readDataset(dir.path().string());
   RetrievalOptions o;
   o.vocabulary.size = 16;
   const EvaluationResult r = evaluateDataset(ds, o, SpectrumCache(""));
