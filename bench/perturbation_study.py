@@ -7,7 +7,7 @@ Each variant is a copy of the data set in a temporary folder (deleted at the end
 script prints the overall NN, FT, ST, E and DCG of each. The variants:
 - debris: one or more icospheres (12 vertices each) 0.2 diagonals beyond the bounding box,
   2 % of its diagonal in radius (three: 2 %, 2.6 %, 3.2 %), or one ball 10 % (a second object);
-- resolution: every triangle split in four, once (1,000 faces) or twice (8,000 faces), the
+- resolution: every triangle split in four, once (2,000 faces) or twice (8,000 faces), the
   same surface;
 - noise: each coordinate moved by a Gaussian of 0.1 or 0.3 mean edge lengths (seed 1);
 - a hole: the faces nearest to one vertex removed, 2 % or 10 % of them (seed 2).
