@@ -19,11 +19,11 @@ Eigen::VectorXd hksTimes(const Eigenbasis& basis, const HksOptions& options) {
 
 Eigen::MatrixXd hks(const Eigenbasis& basis, const HksOptions& options) {
   const Eigen::VectorXd t = hksTimes(basis, options);
-  const double zero = 1e-8 * basis.values[basis.size() - 1];
+  const int zeros = zeroEigenvalues(basis.values);  // the constants carry no signature
   Eigen::MatrixXd K(basis.size(), t.size());
   for (int l = 0; l < basis.size(); ++l)
     for (Eigen::Index c = 0; c < t.size(); ++c)
-      K(l, c) = basis.values[l] > zero ? std::exp(-t[c] * basis.values[l]) : 0.0;
+      K(l, c) = l >= zeros ? std::exp(-t[c] * basis.values[l]) : 0.0;
   Eigen::MatrixXd sig = kernelSignature(basis, K);
   if (options.scaled) {
     for (Eigen::Index c = 0; c < t.size(); ++c) {

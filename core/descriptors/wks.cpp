@@ -18,15 +18,14 @@ Eigen::MatrixXd wks(const Eigenbasis& basis, const WksOptions& options) {
                 "WKS energy range is empty (too few eigenpairs: increase k)");
   const double delta = (e_max - e_min) / (ne - 1);
   const double sigma = options.variance_factor * delta;
-  const double zero = 1e-8 * lk;
+  const int zeros = zeroEigenvalues(basis.values);  // the constants carry no signature
   Eigen::MatrixXd K = Eigen::MatrixXd::Zero(basis.size(), ne);
   for (int c = 0; c < ne; ++c) {
     const double e = e_min + delta * c;
-    for (int l = 0; l < basis.size(); ++l)
-      if (basis.values[l] > zero) {
-        const double d = e - std::log(basis.values[l]);
-        K(l, c) = std::exp(-d * d / (2 * sigma * sigma));
-      }
+    for (int l = zeros; l < basis.size(); ++l) {
+      const double d = e - std::log(basis.values[l]);
+      K(l, c) = std::exp(-d * d / (2 * sigma * sigma));
+    }
     K.col(c) /= K.col(c).sum();
   }
   return kernelSignature(basis, K);
