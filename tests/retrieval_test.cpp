@@ -409,6 +409,12 @@ TEST(SpectrumChannel, PosesOfOneShapeAreNearerThanOtherShapes) {
   EXPECT_LT(spectrumDistance(straight, bent), 0.5 * spectrumDistance(bent, thin));
 }
 
+// A sphere of this radius at the origin: debris to put beside a shape (test::disjointUnion).
+Mesh speck(double radius) {
+  return test::rigidScaled(icosphere(1), Eigen::Matrix3d::Identity(), radius,
+                           Eigen::RowVector3d::Zero());
+}
+
 TEST(SpectrumChannel, DebrisBesideAShapeLeavesItsTermsAsTheyWere) {
   // A speck (a sphere 0.03 across) beside a capsule: the union's spectrum is the capsule's,
   // with a second zero and the speck's own eigenvalues far above the 30 terms compared.
@@ -420,10 +426,8 @@ TEST(SpectrumChannel, DebrisBesideAShapeLeavesItsTermsAsTheyWere) {
     return spectrumEntries(computeShapeSpectrum(p.mesh, o).values, o.pyramid.spectrum, 1.0);
   };
   const Mesh body = capsule(0.45, 1.2, 20, 48);
-  const Mesh speck = test::rigidScaled(icosphere(1), Eigen::Matrix3d::Identity(), 0.015,
-                                       Eigen::RowVector3d::Zero());
   const Eigen::VectorXd alone = entries(body),
-                        with_speck = entries(test::disjointUnion({body, speck})),
+                        with_speck = entries(test::disjointUnion({body, speck(0.015)})),
                         thin = entries(capsule(0.2, 3.0, 20, 48));
   EXPECT_EQ(with_speck[0], alone[0]);
   EXPECT_LT(spectrumDistance(alone, with_speck), 0.05 * spectrumDistance(alone, thin));
@@ -720,10 +724,8 @@ TEST(Evaluation, ShapesWithDebrisAreStillRetrievedPerfectly) {
   std::string labels, cla;
   test::writeArticulatedSet(dir, &labels, &cla);
   test::writeText(dir.file("labels.tsv"), labels);
-  const Mesh speck = test::rigidScaled(icosphere(1), Eigen::Matrix3d::Identity(), 0.02,
-                                       Eigen::RowVector3d::Zero());
   for (const char* name : {"T0.off", "T5.off", "T10.off"})
-    writeMesh(dir.file(name), test::disjointUnion({readMesh(dir.file(name)), speck}));
+    writeMesh(dir.file(name), test::disjointUnion({readMesh(dir.file(name)), speck(0.02)}));
   const Dataset ds = readDataset(dir.path().string());
   RetrievalOptions o;
   o.vocabulary.size = 16;

@@ -14,8 +14,8 @@ Eigen::VectorXd spectrumEntries(const Eigen::VectorXd& eigenvalues, int terms, d
   const int skip = std::max(zeroEigenvalues(eigenvalues), 1) - 1;
   const int n = std::clamp(static_cast<int>(eigenvalues.size()) - 1 - skip, 0, terms);
   out[0] = n;
-  for (int i = 1; i <= n; ++i)
-    out[i] = weight * std::log(std::max(eigenvalues[skip + i], 1e-9)) / i;
+  // Past the zeros every eigenvalue is above 1e-8 of the largest, so each log is finite.
+  for (int i = 1; i <= n; ++i) out[i] = weight * std::log(eigenvalues[skip + i]) / i;
   return out;
 }
 
