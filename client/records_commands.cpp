@@ -26,6 +26,7 @@ int runQuery(Connection& server, const QueryArgs& a, std::ostream& out, std::ost
     }
     req.set_top_k(a.top_k);
     req.set_exact(a.exact);
+    req.set_as_sent(a.as_sent);
     v1::QueryReply reply;
     auto ctx = server.context();
     const grpc::Status s = stub.Query(ctx.get(), req, &reply);
@@ -35,6 +36,10 @@ int runQuery(Connection& server, const QueryArgs& a, std::ostream& out, std::ost
                           {"vocabulary_id", reply.vocabulary_id()},
                           {"candidates", reply.candidates()},
                           {"seconds", reply.seconds()}};
+      if (!a.mesh.empty()) {
+        j["query_faces"] = reply.query_faces();
+        j["query_simplified_from"] = reply.query_simplified_from();
+      }
       for (const auto& m : reply.matches())
         j["matches"].push_back({{"id", m.id()},
                                 {"name", m.name()},
@@ -61,6 +66,11 @@ int runQuery(Connection& server, const QueryArgs& a, std::ostream& out, std::ost
     out << reply.matches_size() << " matches, " << reply.candidates() << " scored exactly, "
         << std::setprecision(1) << reply.seconds() * 1000 << " ms (vocabulary "
         << reply.vocabulary_id() << ")\n";
+    if (reply.query_simplified_from() > 0)
+      out << "the mesh's " << reply.query_simplified_from() << " faces were simplified to "
+          << reply.query_faces()
+          << ", the collection's median, to compare it at the collection's resolution "
+             "(--as-sent: as it is)\n";
     return 0;
   });
 }
@@ -165,6 +175,9 @@ ClientCommand addQueryCommand(CLI::App& app) {
       ->default_val(a->top_k)
       ->check(CLI::Range(1, 10000));
   c->add_flag("--exact", a->exact, "Rank every stored shape (skip the index)");
+  c->add_flag("--as-sent", a->as_sent,
+              "Compare MESH as it is; by default a mesh with over twice the faces of nine in "
+              "ten stored shapes is first simplified to their median face count");
   c->add_flag("--json", a->json, "Print one JSON object");
   return {c, [a](Connection& server) {
             if (a->mesh.empty() == (a->id == 0)) {

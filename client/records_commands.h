@@ -16,6 +16,7 @@ struct QueryArgs {
   int64_t id = 0;    // a stored id
   int top_k = 10;
   bool exact = false;
+  bool as_sent = false;  // a mesh: never simplified to the collection's size
   bool json = false;
 };
 

@@ -122,6 +122,9 @@ Status ExtractionClient::attempt(const IngestInput& in, const Cancellation& canc
     chunk.mutable_header()->set_name(in.name);
     chunk.mutable_header()->set_format(in.format);
     *chunk.mutable_options() = request_options_;
+    chunk.mutable_options()->set_collection_vertices(in.query_collection.vertices);
+    chunk.mutable_options()->set_collection_faces(in.query_collection.faces);
+    chunk.mutable_options()->set_collection_faces_high(in.query_collection.faces_high);
     size_t at = 0;
     bool writing = true;
     do {

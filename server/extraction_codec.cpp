@@ -33,6 +33,7 @@ v1::ExtractSummary extractionSummary(const ShapeExtraction& x) {
   s.set_format(x.format);
   s.set_vertices(x.vertices);
   s.set_faces(x.faces);
+  s.set_simplified_from(x.simplified_from);
   v1::Repairs* r = s.mutable_repairs();
   r->set_duplicate_vertices(x.repairs.duplicate_vertices);
   r->set_unreferenced_vertices(x.repairs.unreferenced_vertices);
@@ -100,6 +101,7 @@ ShapeExtraction decodeExtraction(const v1::ExtractSummary& s, const std::string&
   x.format = s.format();
   x.vertices = s.vertices();
   x.faces = s.faces();
+  x.simplified_from = s.simplified_from();
   x.repairs.duplicate_vertices = s.repairs().duplicate_vertices();
   x.repairs.unreferenced_vertices = s.repairs().unreferenced_vertices();
   x.repairs.degenerate_faces = s.repairs().degenerate_faces();

@@ -92,6 +92,14 @@ Status ExtractionService::Extract(
                         "this worker computes features '" + mine + "', the primary needs '" +
                             request.features() +
                             "' (run workers of the primary's version and build)");
+        if (request.collection_vertices() < 0 || request.collection_faces() < 0 ||
+            request.collection_faces_high() < 0)
+          return Status(StatusCode::INVALID_ARGUMENT,
+                        "options.collection_vertices, _faces and _faces_high must be >= 0");
+        CollectionResolution collection;
+        collection.vertices = request.collection_vertices();
+        collection.faces = request.collection_faces();
+        collection.faces_high = request.collection_faces_high();
         const std::string name = chunk.header().name();
         const std::string format = chunk.header().format();
         std::string bytes;
@@ -109,13 +117,15 @@ Status ExtractionService::Extract(
         if (cache_entries_ > 0) {
           const std::string fmt = format.empty() ? formatFromPath(name) : format;
           key = fmt + '\n' + mine + '\n' + (request.keep_vectors() ? "v" : "-") + '\n' +
-                std::to_string(bytes.size()) + ':' + std::to_string(fnv1a(bytes)) + ':' +
+                std::to_string(collection.vertices) + ':' + std::to_string(collection.faces) + ':' +
+                std::to_string(collection.faces_high) + '\n' + std::to_string(bytes.size()) + ':' +
+                std::to_string(fnv1a(bytes)) + ':' +
                 std::to_string(std::hash<std::string>()(bytes));
         }
         std::optional<Cached> hit = key.empty() ? std::nullopt : cached(key);
         if (!hit) {
           const ShapeExtraction x = extractShape(bytes, format, name, pipeline, limits_,
-                                                 request.keep_vectors(), call.cancel());
+                                                 request.keep_vectors(), call.cancel(), collection);
           hit = Cached{extractionSummary(x), extractionData(x)};
           if (!key.empty()) remember(key, *hit);
         }

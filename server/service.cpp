@@ -235,6 +235,8 @@ Status ShapeService::Query(grpc::ServerContext* context, const v1::QueryRequest*
     reply->set_vocabulary_id(r.vocabulary_id);
     reply->set_candidates(r.candidates);
     reply->set_seconds(r.seconds);
+    reply->set_query_faces(r.query_faces);
+    reply->set_query_simplified_from(r.query_simplified_from);
     return Status::OK;
   };
   if (request->target_case() == v1::QueryRequest::kMesh) {
@@ -243,7 +245,7 @@ Status ShapeService::Query(grpc::ServerContext* context, const v1::QueryRequest*
         context, [&] { top_k = checkQuery(*request, options_.limits); },
         [&](const HeavyCall& call) -> Status {
           return fill(collection_.queryByMesh(request->mesh(), request->format(), top_k,
-                                              request->exact(), call.cancel()));
+                                              request->exact(), request->as_sent(), call.cancel()));
         });
   }
   return cheap(context, Access::kRead, [&]() -> Status {

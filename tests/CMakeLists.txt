@@ -56,6 +56,8 @@ shape_test(fsg_test fsg_test.cpp)
 target_link_libraries(fsg_test PRIVATE shape_fsg)
 # Ingest, query, delete and train at once on one Collection, in process (scripts/sanitize.sh
 # runs it under ThreadSanitizer).
+shape_test(collection_test collection_test.cpp)
+target_link_libraries(collection_test PRIVATE shape_collection)
 shape_test(local_scale_test local_scale_test.cpp)
 target_link_libraries(local_scale_test PRIVATE shape_collection SQLite::SQLite3)
 shape_test(concurrency_test concurrency_test.cpp)

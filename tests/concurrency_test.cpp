@@ -147,7 +147,7 @@ TEST_P(Concurrency, IngestQueryDeleteAndTrainAtOnce) {
       for (size_t i = t, round = 0; i < pool.size() && running(mine >= 6); i += 2, ++round) {
         if (round % 7 == 0) {  // the same bytes from both threads: one stored copy
           try {
-            const IngestResult r = collection.ingest({"hot.off", "", "hot", {}, hot});
+            const IngestResult r = collection.ingest({"hot.off", "", "hot", {}, hot, {}});
             std::lock_guard<std::mutex> lock(ledger.m);
             ledger.hot_results.emplace_back(r.id, r.duplicate);
             if (!r.duplicate) {
@@ -162,7 +162,8 @@ TEST_P(Concurrency, IngestQueryDeleteAndTrainAtOnce) {
         }
         const PoolMesh& p = pool[i];
         try {
-          const IngestResult r = collection.ingest({p.name, "", "torus", {{"i", p.name}}, p.bytes});
+          const IngestResult r =
+              collection.ingest({p.name, "", "torus", {{"i", p.name}}, p.bytes, {}});
           std::lock_guard<std::mutex> lock(ledger.m);
           if (r.duplicate)
             ledger.problems.push_back(p.name + ": reported as a duplicate of " +

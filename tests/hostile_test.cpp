@@ -204,10 +204,13 @@ TEST_F(Hostile, MeshesGetTheirCodeAndStoreNothing) {
         << m.name << ": " << s.error_message();
     EXPECT_LT(seconds, 30) << m.name;
     expectUnchangedAndHealthy(m.name);
-    // The same bytes as a query by mesh: the same refusal (before any vocabulary work).
+    // The same bytes as a query by mesh, compared as sent (as an ingest reads them): the same
+    // refusal (before any vocabulary work). By default a query much finer than the collection
+    // is simplified first; many-components.off then solves, and is answered.
     if (m.code != grpc::OK && m.name.find("mismatch") == std::string::npos) {
       v1::QueryRequest q;
       q.set_mesh(m.bytes);
+      q.set_as_sent(true);
       v1::QueryReply qr;
       auto c = ctx(kToken);
       const grpc::Status qs = server_->stub().Query(c.get(), q, &qr);

@@ -921,5 +921,42 @@ TEST(SpectrumCache, RoundTripsAndIgnoresCorruptEntries) {
   EXPECT_FALSE(cache.load(key).has_value());
 }
 
+// A query mesh is simplified to the collection's median face count when it has more than
+// twice the faces of nine in ten stored shapes and its vertex count gives it more eigenpairs
+// than the median shape; never when both reach the cap, or under one k for every mesh.
+TEST(QueryResolution, FinerQueriesAreSimplifiedToTheCollectionsFaces) {
+  const Mesh fine = icosphere(4);  // 2,562 vertices, 5,120 faces: 150 eigenpairs (the cap)
+  ASSERT_EQ(fine.numFaces(), 5120);
+  RetrievalOptions o;                                         // k = min(150, 12 % of the vertices)
+  EXPECT_EQ(queryTargetFaces(fine, o, {162, 320}), 320);      // 19 eigenpairs there
+  EXPECT_EQ(queryTargetFaces(fine, o, {1000, 2000}), 2000);   // 120 there
+  EXPECT_EQ(queryTargetFaces(fine, o, {1300, 2600}), 0);      // not twice the faces
+  EXPECT_EQ(queryTargetFaces(fine, o, {162, 320, 2600}), 0);  // nor of one in ten shapes
+  EXPECT_EQ(queryTargetFaces(fine, o, {1250, 2500}), 0);      // 150 there too: the same k
+  EXPECT_EQ(queryTargetFaces(fine, o, {}), 0);                // no shapes
+  EXPECT_EQ(queryTargetFaces(icosphere(2), o, {162, 320}), 0);
+  RetrievalOptions fixed = o;
+  fixed.k_fraction = 0;  // one k for every mesh
+  EXPECT_EQ(queryTargetFaces(fine, fixed, {162, 320}), 0);
+
+  // The simplified query gets what an ingest under --faces 320 gets, bit for bit.
+  const std::string bytes = test::offBytes(fine);
+  const ShapeExtraction q = extractShape(bytes, "off", "q.off", o, {}, false, {}, {162, 320});
+  EXPECT_EQ(q.simplified_from, 5120);
+  EXPECT_LE(q.faces, 320);
+  EXPECT_GE(q.faces, 300);
+  RetrievalOptions faces = o;
+  faces.prepare.target_faces = 320;
+  const ShapeExtraction i = extractShape(bytes, "off", "q.off", faces, {}, false);
+  EXPECT_EQ(i.simplified_from, 0);
+  EXPECT_EQ(q.faces, i.faces);
+  EXPECT_EQ(q.features.eigenvalues, i.features.eigenvalues);
+  EXPECT_EQ(q.features.descriptor, i.features.descriptor);
+  const ShapeExtraction as_sent = extractShape(bytes, "off", "q.off", o, {}, false);
+  EXPECT_EQ(as_sent.simplified_from, 0);
+  EXPECT_EQ(as_sent.faces, 5120);
+  EXPECT_EQ(as_sent.features.eigenvalues.size(), 150);
+}
+
 }  // namespace
 }  // namespace shape

@@ -3,12 +3,16 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <random>
 #include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "mesh/mesh.h"
 #include "mesh/primitives.h"
@@ -202,6 +206,34 @@ inline Mesh disjointUnion(const std::vector<Mesh>& pieces) {
     v0 += p.numVertices();
     f0 += p.numFaces();
   }
+  return out;
+}
+
+// Every triangle split in four at its edges' midpoints: the same surface, four times the faces.
+inline Mesh subdivided(const Mesh& m) {
+  std::map<std::pair<int, int>, int> midpoint;
+  std::vector<Eigen::RowVector3d> added;
+  const int nv = m.numVertices();
+  auto mid = [&](int a, int b) {
+    const auto key = std::minmax(a, b);
+    auto it = midpoint.find(key);
+    if (it != midpoint.end()) return it->second;
+    added.push_back(0.5 * (m.V.row(a) + m.V.row(b)));
+    return midpoint[key] = nv + static_cast<int>(added.size()) - 1;
+  };
+  Mesh out;
+  out.F.resize(4 * m.numFaces(), 3);
+  for (int f = 0; f < m.numFaces(); ++f) {
+    const int a = m.F(f, 0), b = m.F(f, 1), c = m.F(f, 2);
+    const int ab = mid(a, b), bc = mid(b, c), ca = mid(c, a);
+    out.F.row(4 * f) << a, ab, ca;
+    out.F.row(4 * f + 1) << ab, b, bc;
+    out.F.row(4 * f + 2) << ca, bc, c;
+    out.F.row(4 * f + 3) << ab, bc, ca;
+  }
+  out.V.resize(nv + static_cast<int>(added.size()), 3);
+  out.V.topRows(nv) = m.V;
+  for (size_t i = 0; i < added.size(); ++i) out.V.row(nv + static_cast<int>(i)) = added[i];
   return out;
 }
 

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "extraction_codec.h"
+#include "mesh/read_mesh.h"
 #include "retrieval/features.h"
 #include "server_util.h"
 #include "shape_retrieval.grpc.pb.h"
@@ -284,13 +285,16 @@ TEST(Workers, FeaturesAndShrec11TableEqualInProcess) {
       auto c = ctx("", 300);
       ASSERT_TRUE(s->stub().Evaluate(c.get(), v1::EvaluateRequest(), reply).ok());
     }
-    // Queries by mesh (five meshes of classes not stored) rank alike, the remote one with
-    // features a worker made.
+    // Queries by mesh (five meshes of classes not stored, and one of them split into four
+    // times the faces, which is simplified to the collection's 500 first) rank alike, the
+    // remote one with features a worker made.
     std::vector<fs::path> queries;
     for (const auto& e : fs::directory_iterator(data / "meshes"))
       if (!labels.count(e.path().filename().string()) && queries.size() < 5)
         queries.push_back(e.path());
     ASSERT_EQ(queries.size(), 5u);
+    queries.push_back(dir.file("finer.off"));
+    writeText(queries.back().string(), offBytes(subdivided(readMesh(queries[0].string()))));
     for (const fs::path& q : queries) {
       v1::QueryRequest mq;
       mq.set_mesh(readAll(q.string()));
@@ -305,6 +309,9 @@ TEST(Workers, FeaturesAndShrec11TableEqualInProcess) {
       rb.clear_seconds();
       ASSERT_EQ(ra.matches_size(), 10);
       EXPECT_EQ(ra.SerializeAsString(), rb.SerializeAsString()) << q;
+      const bool finer = q == queries.back();
+      EXPECT_EQ(ra.query_simplified_from(), finer ? 2000 : 0) << q;
+      EXPECT_LE(ra.query_faces(), 500) << q;
     }
     // A broken mesh is refused alike, with the worker's code.
     v1::QueryRequest broken;
@@ -318,11 +325,11 @@ TEST(Workers, FeaturesAndShrec11TableEqualInProcess) {
     EXPECT_EQ(a.stop(), 0);
     EXPECT_EQ(b.stop(), 0);
   }
-  // The workers made every stored shape's features and the five queries' (the broken mesh
+  // The workers made every stored shape's features and the six queries' (the broken mesh
   // is no answered extraction).
   EXPECT_EQ(w1.terminate(), 0);
   EXPECT_EQ(w2.terminate(), 0);
-  EXPECT_EQ(w1.servedExtractions() + w2.servedExtractions(), 205) << w1.log() << w2.log();
+  EXPECT_EQ(w1.servedExtractions() + w2.servedExtractions(), 206) << w1.log() << w2.log();
   EXPECT_EQ(remote.shapes(), 200);
   local.clear_seconds();
   remote.clear_seconds();

@@ -124,7 +124,11 @@ async function showResults(reply, started, what) {
   $('query-status').textContent =
     `${reply.matches.length} results for ${what} in ${Math.round(listed)} ms ` +
     `(server ${fmt(reply.seconds, 3)} s, vocabulary ${reply.vocabulary_id}, ` +
-    `${reply.candidates} candidates scored)`;
+    `${reply.candidates} candidates scored)` +
+    (reply.query_simplified_from
+      ? `; its ${reply.query_simplified_from} faces were simplified to ${reply.query_faces}, ` +
+        'the collection\'s median, to compare it at the collection\'s resolution'
+      : '');
   await Promise.all(drawn);
   const withViews = performance.now() - started;
   window.shapeApp.lastQuery = {

@@ -116,7 +116,7 @@ Collection::State Collection::makeState(std::optional<VocabularyRecord> active, 
     std::set<int64_t> with_pyramid;
     for (const auto& entry : pyramids) with_pyramid.insert(entry.first);
     for (const ShapeRecord& r : catalog)
-      if (with_pyramid.count(r.id)) state.entries[r.id] = {r.name, r.label};
+      if (with_pyramid.count(r.id)) state.entries[r.id] = {r.name, r.label, r.vertices, r.faces};
   }
   // The index is loaded or built without the state lock, so queries keep being served under
   // the old state meanwhile (the caller holds write_, so nothing else changes the store).
@@ -289,22 +289,25 @@ void Collection::checkWritable() const {
     throw Error(ErrorCode::kUnavailable, "the server is shutting down and takes no new writes");
 }
 
-ShapeFeatures Collection::computeFeatures(const std::string& bytes, const std::string& format,
-                                          const std::string& name, PreparedMesh* prepared,
-                                          std::map<std::string, double>* seconds,
-                                          const Cancellation& cancel) const {
-  Stopwatch watch;
-  PreparedMesh pm = readShapeMesh(bytes, format, name, options_.pipeline, limits());
-  if (seconds) (*seconds)["read"] = watch.lap();
-  cancel.check("reading the mesh");
-  const Eigenbasis basis = computeShapeSpectrum(pm.mesh, options_.pipeline, cancel);
-  if (seconds) (*seconds)["spectrum"] = watch.lap();
-  cancel.check("the spectrum");
-  ShapeFeatures f = computeShapeFeatures(basis, options_.pipeline, options_.keep_spectra, cancel);
-  cancel.check("the descriptor");
-  if (seconds) (*seconds)["descriptor"] = watch.lap();
-  if (prepared) *prepared = std::move(pm);
-  return f;
+CollectionResolution Collection::resolution() const {
+  std::vector<int> vertices, faces;
+  vertices.reserve(entries_.size());
+  faces.reserve(entries_.size());
+  for (const auto& [id, e] : entries_) {
+    vertices.push_back(e.vertices);
+    faces.push_back(e.faces);
+  }
+  CollectionResolution r;
+  if (vertices.empty()) return r;
+  const auto quantile = [](std::vector<int>& v, double q) {
+    auto at = v.begin() + static_cast<std::ptrdiff_t>(q * static_cast<double>(v.size() - 1) + 0.5);
+    std::nth_element(v.begin(), at, v.end());
+    return *at;
+  };
+  r.vertices = quantile(vertices, 0.5);
+  r.faces = quantile(faces, 0.5);
+  r.faces_high = quantile(faces, 0.9);
+  return r;
 }
 
 IngestResult Collection::ingest(const IngestInput& in, const Cancellation& cancel) {
@@ -380,7 +383,7 @@ IngestResult Collection::ingest(const IngestInput& in, const Cancellation& cance
       std::vector<std::pair<int64_t, Neighbours>> lists;
       {
         std::unique_lock<std::shared_mutex> state(state_);
-        entries_[out.id] = {rec.name, rec.label};
+        entries_[out.id] = {rec.name, rec.label, rec.vertices, rec.faces};
         index_->add(out.id, histogram);
         if (scales_.k() > 0) lists = listsOf(scales_.insert(out.id, scored));
       }
@@ -606,31 +609,38 @@ QueryResult Collection::queryById(int64_t id, int top_k, bool exact) {
 }
 
 QueryResult Collection::queryByMesh(const std::string& bytes, const std::string& format, int top_k,
-                                    bool exact, const Cancellation& cancel) {
+                                    bool exact, bool as_sent, const Cancellation& cancel) {
   checkTopK(top_k);
   Stopwatch watch;
+  // A stored mesh, sent again, is compared as it was stored (and so comes first, at 0).
+  if (!as_sent && store_->findDuplicate(bytes)) as_sent = true;
+  CollectionResolution collection;
   {
     std::shared_lock<std::shared_mutex> lock(state_);
     if (!active_)
       throw Error(ErrorCode::kNotTrained,
                   "no vocabulary is trained yet: call TrainVocabulary (shape-client train) first");
+    if (!as_sent) collection = resolution();
   }
   // With extraction workers the query's features come from one of them, as an ingest's do
   // (bit-identical to this process's, so the ranking is the same).
-  ShapeFeatures f;
+  ShapeExtraction x;
   if (options_.extractor) {
     IngestInput in;
     in.name = "query";  // a worker's request needs a name; it has no extension, so the
                         // format comes from `format` or the content, as here
     in.format = format;
     in.bytes = bytes;
-    f = std::move(options_.extractor(in, cancel).features);
+    in.query_collection = collection;
+    x = options_.extractor(in, cancel);
   } else {
-    f = computeFeatures(bytes, format, "", nullptr, nullptr, cancel);
+    x = extractShape(bytes, format, "", options_.pipeline, limits(), false, cancel, collection);
   }
   std::shared_lock<std::shared_mutex> lock(state_);
   if (!active_) throw Error(ErrorCode::kNotTrained, "no vocabulary is trained yet");
-  QueryResult r = rank(pyramidOf(f, *active_), 0, top_k, exact);
+  QueryResult r = rank(pyramidOf(x.features, *active_), 0, top_k, exact);
+  r.query_faces = x.faces;
+  r.query_simplified_from = x.simplified_from;
   r.seconds = watch.lap();
   return r;
 }

@@ -58,6 +58,9 @@ struct IngestInput {
   std::string label;
   std::map<std::string, std::string> metadata;
   std::string bytes;
+  // A query by mesh sent to an extractor: the collection's size, which a much finer query is
+  // simplified to (extractShape's `collection`). Zero for an ingest.
+  CollectionResolution query_collection;
 };
 
 struct IngestResult {
@@ -96,6 +99,9 @@ struct QueryResult {
   int64_t vocabulary_id = 0;
   int candidates = 0;
   double seconds = 0;
+  // A query by mesh: the faces it was compared with, and when it was simplified to the
+  // collection's size first, its faces before (else 0).
+  int query_faces = 0, query_simplified_from = 0;
 };
 
 struct CollectionStats {
@@ -137,8 +143,12 @@ class Collection {
   // Error(kCancelled), and nothing is stored.
   IngestResult ingest(const IngestInput& input, const Cancellation& cancel = {});
   QueryResult queryById(int64_t id, int top_k, bool exact = false);
+  // A mesh with more than twice the faces of nine in ten of the collection's shapes, and more
+  // eigenpairs by its vertex count than the median one, is simplified to the median face
+  // count first (queryTargetFaces), unless `as_sent` or the same bytes are stored.
   QueryResult queryByMesh(const std::string& bytes, const std::string& format, int top_k,
-                          bool exact = false, const Cancellation& cancel = {});
+                          bool exact = false, bool as_sent = false,
+                          const Cancellation& cancel = {});
   ShapeRecord get(int64_t id, bool with_mesh);
   std::vector<ShapeRecord> list(int64_t after_id, int page_size, const std::string& label,
                                 int64_t* total);
@@ -170,6 +180,7 @@ class Collection {
  private:
   struct Entry {
     std::string name, label;
+    int vertices = 0, faces = 0;  // as prepared
   };
   // What queries are served from: the active vocabulary, the names and labels of the shapes
   // with a histogram under it, and the index, which holds their pyramids and ranks them.
@@ -184,10 +195,9 @@ class Collection {
     double seconds = 0;
     int64_t unsaved = 0;  // changes applied on top of the file
   };
-  ShapeFeatures computeFeatures(const std::string& bytes, const std::string& format,
-                                const std::string& name, PreparedMesh* prepared,
-                                std::map<std::string, double>* seconds,
-                                const Cancellation& cancel) const;
+  // The indexed shapes' median vertex and face counts and the 90th percentile of their face
+  // counts (caller holds a lock on state_).
+  CollectionResolution resolution() const;
   // Replaces the in-memory state with the store's active vocabulary (caller holds write_).
   void reloadState(bool try_index_file);
   // The state of a vocabulary, its pyramids and the shapes' names and labels; loads the

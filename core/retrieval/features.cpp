@@ -1,5 +1,6 @@
 #include "retrieval/features.h"
 
+#include <algorithm>
 #include <sstream>
 
 #include "bof/fused_pyramid.h"
@@ -116,13 +117,32 @@ ShapeFeatures computeShapeFeatures(const Eigenbasis& basis, const RetrievalOptio
   return f;
 }
 
+int queryTargetFaces(const Mesh& query, const RetrievalOptions& options,
+                     const CollectionResolution& collection) {
+  if (collection.faces <= 0 || collection.vertices <= 0) return 0;
+  if (query.numFaces() <=
+      2 * static_cast<int64_t>(std::max(collection.faces, collection.faces_high)))
+    return 0;
+  if (eigenpairsForVertices(options, query.numVertices()) <=
+      eigenpairsForVertices(options, collection.vertices))
+    return 0;
+  return collection.faces;
+}
+
 ShapeExtraction extractShape(const std::string& bytes, const std::string& format,
                              const std::string& name, const RetrievalOptions& options,
                              const ShapeLimits& limits, bool keep_vectors,
-                             const Cancellation& cancel) {
+                             const Cancellation& cancel, const CollectionResolution& collection) {
   Stopwatch watch;
   ShapeExtraction out;
   PreparedMesh pm = readShapeMesh(bytes, format, name, options, limits);
+  if (const int target = queryTargetFaces(pm.mesh, options, collection)) {
+    // Read again and simplified as an ingest under --faces `target` would be.
+    RetrievalOptions at = options;
+    at.prepare.target_faces = target;
+    out.simplified_from = pm.mesh.numFaces();
+    pm = readShapeMesh(bytes, format, name, at, limits);
+  }
   out.seconds["read"] = watch.lap();
   cancel.check("reading the mesh");
   out.format = pm.read.format;

@@ -76,20 +76,41 @@ ShapeFeatures computeShapeFeatures(const Eigenbasis& basis, const RetrievalOptio
 // extraction worker (shape-server --role worker) computes for a primary.
 struct ShapeExtraction {
   std::string format;           // the format that was read ("off", "obj", ...)
-  int vertices = 0, faces = 0;  // after repair
+  int vertices = 0, faces = 0;  // after repair (and after a query's simplification)
+  int simplified_from = 0;      // a query simplified to the collection's size: its faces before
   MeshRepairs repairs;
   int triangulated = 0;  // polygons split into triangles by the reader
   ShapeFeatures features;
   std::map<std::string, double> seconds;  // read, spectrum, descriptor
 };
 
+// The size of the shapes a query by mesh is ranked against, as prepared: the medians of their
+// vertex and face counts and the 90th percentile of their face counts (0 when there are none).
+struct CollectionResolution {
+  int vertices = 0, faces = 0;
+  int faces_high = 0;
+};
+
+// The face count to simplify a prepared query mesh to, so that it is compared at the
+// collection's resolution, or 0 to compare it as sent. A mesh gets eigenpairs by its vertex
+// count (k_fraction) and the signatures' scales follow the last of them, so a much finer copy
+// of a surface gets other signatures than the collection's copies. The query is simplified to
+// the collection's median face count when it has more than twice the faces of nine in ten of
+// its shapes (faces_high) and eigenpairsForVertices gives it more eigenpairs than the median
+// shape (never when both reach the cap, eigen.k).
+int queryTargetFaces(const Mesh& query, const RetrievalOptions& options,
+                     const CollectionResolution& collection);
+
 // readShapeMesh, computeShapeSpectrum and computeShapeFeatures in one: a client's mesh file
-// to what a collection stores of it. Deterministic: the same bytes and options give the same
-// doubles bit for bit on any machine running the same build. Throws what those throw.
+// to what a collection stores of it. With a `collection` (a query by mesh), a query that
+// queryTargetFaces picks is read again, simplified to that many faces (as --faces does), and
+// simplified_from says so. Deterministic: the same bytes and options give the same doubles bit
+// for bit on any machine running the same build. Throws what those throw.
 ShapeExtraction extractShape(const std::string& bytes, const std::string& format,
                              const std::string& name, const RetrievalOptions& options,
                              const ShapeLimits& limits, bool keep_vectors,
-                             const Cancellation& cancel = {});
+                             const Cancellation& cancel = {},
+                             const CollectionResolution& collection = {});
 
 // The vector of a shape's features under a vocabulary: the pyramid (fusedPyramid), then the
 // spectrum channel's entries when pyramid.spectrum > 0 (weighted by the vocabulary's

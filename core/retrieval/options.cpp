@@ -131,11 +131,15 @@ double resolvedBound(const RetrievalOptions& options, const Mesh& mesh) {
 
 }  // namespace
 
+int eigenpairsForVertices(const RetrievalOptions& options, int vertices) {
+  if (options.k_fraction <= 0) return options.eigen.k;
+  return std::min(options.eigen.k,
+                  std::max(kMinEigenpairs, static_cast<int>(options.k_fraction * vertices)));
+}
+
 EigenOptions eigenOptionsFor(const RetrievalOptions& options, const Mesh& mesh) {
   EigenOptions e = options.eigen;
-  if (options.k_fraction > 0)
-    e.k = std::min(
-        e.k, std::max(kMinEigenpairs, static_cast<int>(options.k_fraction * mesh.numVertices())));
+  e.k = eigenpairsForVertices(options, mesh.numVertices());
   if (options.edges_per_wavelength > 0) {
     // Weyl's law: about A Λ / 4π eigenvalues lie below Λ; solve a third more (and 8) so the
     // cut falls on computed eigenvalues (computeShapeSpectrum solves again if it does not).

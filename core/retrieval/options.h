@@ -86,6 +86,10 @@ RetrievalOptions withFeatureOptions(const RetrievalOptions& base, const std::str
 // resolvedEigenpairs can cut on the computed eigenvalues).
 EigenOptions eigenOptionsFor(const RetrievalOptions& options, const Mesh& mesh);
 
+// The eigenpairs eigenOptionsFor gives a mesh of this many vertices by the cap and k_fraction
+// alone (edges_per_wavelength, which needs the geometry, left out).
+int eigenpairsForVertices(const RetrievalOptions& options, int vertices);
+
 // How many of `values` (ascending) the mesh resolves: those with λ h² ≤ (2π/s)² for the
 // mesh's mean edge length h and s = edges_per_wavelength (all when s = 0), at least 8.
 int resolvedEigenpairs(const Eigen::VectorXd& values, const RetrievalOptions& options,

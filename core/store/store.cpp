@@ -752,7 +752,8 @@ void Store::setHistogramNeighbours(int64_t vocabulary_id,
 
 std::vector<ShapeRecord> Store::catalog() {
   std::lock_guard<std::mutex> lock(impl_->mutex);
-  Statement st(impl_->db, "SELECT id, name, label, content_hash FROM shapes ORDER BY id");
+  Statement st(impl_->db,
+               "SELECT id, name, label, content_hash, vertices, faces FROM shapes ORDER BY id");
   std::vector<ShapeRecord> out;
   while (st.step()) {
     ShapeRecord r;
@@ -760,6 +761,8 @@ std::vector<ShapeRecord> Store::catalog() {
     r.name = st.text(1);
     r.label = st.text(2);
     r.content_hash = st.text(3);
+    r.vertices = st.i32(4);
+    r.faces = st.i32(5);
     out.push_back(std::move(r));
   }
   return out;

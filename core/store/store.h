@@ -133,7 +133,8 @@ class Store {
   // change counter stays.
   void setHistogramNeighbours(int64_t vocabulary_id,
                               const std::vector<std::pair<int64_t, Neighbours>>& lists);
-  // For the catalog: id, name, label and content hash of every shape, by increasing id.
+  // For the catalog: id, name, label, content hash, vertices and faces of every shape, by
+  // increasing id.
   std::vector<ShapeRecord> catalog();
 
   // Bulk insertion of synthetic shapes for benchmarks: rows with the given histograms under

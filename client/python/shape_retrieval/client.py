@@ -212,16 +212,19 @@ class Client:
     # -- records ---------------------------------------------------------------------------
 
     def query(self, mesh_or_id: Union[int, MeshInput], k: int = 10, *,
-              exact: bool = False) -> Matches:
+              exact: bool = False, as_sent: bool = False) -> Matches:
         """The ``k`` stored shapes nearest a mesh or a stored shape, best first.
 
         ``mesh_or_id`` is a stored shape's id (excluded from its own list; a cheap call) or
         a mesh in any form :meth:`ingest` accepts (not stored; a heavy call). ``exact``
-        ranks every stored shape instead of the index's candidates. Before any vocabulary
-        is trained: FailedPreconditionError.
+        ranks every stored shape instead of the index's candidates. A mesh with over twice
+        the faces of nine in ten stored shapes is simplified to their median face count
+        first (``Matches.query_simplified_from`` then says from how many), unless
+        ``as_sent`` (or its bytes are stored).
+        Before any vocabulary is trained: FailedPreconditionError.
         """
         pb = self._pb
-        request = pb.QueryRequest(top_k=k, exact=exact)
+        request = pb.QueryRequest(top_k=k, exact=exact, as_sent=as_sent)
         if isinstance(mesh_or_id, numbers.Integral) and not isinstance(mesh_or_id, bool):
             request.id = int(mesh_or_id)
         else:

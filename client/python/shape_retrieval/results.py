@@ -78,20 +78,26 @@ class Matches(List[Match]):
         vocabulary_id: the vocabulary that ranked them.
         candidates: shapes scored exactly after the index search.
         seconds: time spent in the server.
+        query_faces: a query by mesh: the faces it was compared with.
+        query_simplified_from: a query by mesh simplified to the collection's size first:
+            its faces before (0: compared as sent).
     """
 
     def __init__(self, matches: List[Match], vocabulary_id: int = 0, candidates: int = 0,
-                 seconds: float = 0.0) -> None:
+                 seconds: float = 0.0, query_faces: int = 0,
+                 query_simplified_from: int = 0) -> None:
         super().__init__(matches)
         self.vocabulary_id = vocabulary_id
         self.candidates = candidates
         self.seconds = seconds
+        self.query_faces = query_faces
+        self.query_simplified_from = query_simplified_from
 
     @classmethod
     def from_proto(cls, r: Any) -> "Matches":
         """From a ``shape.v1.QueryReply`` message."""
         return cls([Match.from_proto(m) for m in r.matches], r.vocabulary_id, r.candidates,
-                   r.seconds)
+                   r.seconds, r.query_faces, r.query_simplified_from)
 
 
 @dataclass(frozen=True)
