@@ -316,6 +316,7 @@ class HttpGateway::Impl {
              request.set_format(req.get_param_value("format"));
              request.set_top_k(intParam<int32_t>(req, "k", 0));
              request.set_exact(boolParam(req, "exact"));
+             request.set_as_sent(boolParam(req, "as_sent"));
              v1::QueryReply reply;
              auto c = context(req);
              finish(res, stub_->Query(c.get(), request, &reply), reply);

@@ -17,7 +17,7 @@
 //   DELETE /api/shapes/ID                         Delete
 //   POST   /api/shapes?name=&label=&format=       Ingest; the body is the mesh file
 //   GET    /api/query?id=&k=&exact=               Query by a stored shape
-//   POST   /api/query?k=&exact=&format=           Query by mesh; the body is the mesh file
+//   POST   /api/query?k=&exact=&as_sent=&format=  Query by mesh; the body is the mesh file
 //   POST   /api/train                             TrainVocabulary; the body is a TrainRequest
 //                                                 in JSON (empty = the server's defaults)
 //   POST   /api/evaluate                          Evaluate

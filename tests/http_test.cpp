@@ -136,6 +136,16 @@ TEST(Http, EveryRouteAsTheGrpcCallsDo) {
   EXPECT_EQ(matches[0]["distance"], 0.0);
   EXPECT_EQ(matches[0]["label"], "thin");
   EXPECT_FALSE(matches[0]["level_distances"].empty());
+  EXPECT_EQ(json::parse(by_mesh->body)["query_simplified_from"], 0);  // its bytes are stored
+  // A mesh with ten times the faces of the stored ones is simplified to their median first,
+  // unless as_sent.
+  const std::string fine = torusOff(48, 32, 0.2);  // 3,072 faces; stored: 192 to 306
+  const json met = json::parse(owner.Post("/api/query?k=3", fine, "text/plain")->body);
+  EXPECT_EQ(met["query_simplified_from"], 3072);
+  EXPECT_LE(met["query_faces"].get<int>(), 306);
+  const json sent = json::parse(owner.Post("/api/query?k=3&as_sent=1", fine, "text/plain")->body);
+  EXPECT_EQ(sent["query_simplified_from"], 0);
+  EXPECT_EQ(sent["query_faces"], 3072);
   EXPECT_EQ(anyone.Post("/api/query", mesh, "text/plain")->status, 401);  // heavy: token
   // Query by id is cheap: no token; the shape is not in its own list.
   auto by_id = anyone.Get(("/api/query?id=" + std::to_string(ids[0]) + "&k=5").c_str());
