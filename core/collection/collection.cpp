@@ -191,6 +191,7 @@ void Collection::installState(State state) noexcept {
   std::unique_lock<std::shared_mutex> lock(state_);
   active_ = std::move(state.active);
   entries_.swap(state.entries);
+  resolution_.reset();
   index_.swap(state.index);
   std::swap(scales_, state.scales);
   index_opened_ = std::move(state.opened);
@@ -290,14 +291,17 @@ void Collection::checkWritable() const {
 }
 
 CollectionResolution Collection::resolution() const {
+  std::lock_guard<std::mutex> lock(resolution_mutex_);
+  if (resolution_) return *resolution_;
   std::vector<int> vertices, faces;
   vertices.reserve(entries_.size());
   faces.reserve(entries_.size());
   for (const auto& [id, e] : entries_) {
+    if (e.faces <= 0) continue;  // the service benchmark's synthetic rows have no mesh
     vertices.push_back(e.vertices);
     faces.push_back(e.faces);
   }
-  CollectionResolution r;
+  CollectionResolution& r = resolution_.emplace();
   if (vertices.empty()) return r;
   const auto quantile = [](std::vector<int>& v, double q) {
     auto at = v.begin() + static_cast<std::ptrdiff_t>(q * static_cast<double>(v.size() - 1) + 0.5);
@@ -384,6 +388,7 @@ IngestResult Collection::ingest(const IngestInput& in, const Cancellation& cance
       {
         std::unique_lock<std::shared_mutex> state(state_);
         entries_[out.id] = {rec.name, rec.label, rec.vertices, rec.faces};
+        resolution_.reset();
         index_->add(out.id, histogram);
         if (scales_.k() > 0) lists = listsOf(scales_.insert(out.id, scored));
       }
@@ -670,6 +675,7 @@ void Collection::remove(int64_t id) {
   {
     std::unique_lock<std::shared_mutex> state(state_);
     indexed = entries_.erase(id) > 0;
+    resolution_.reset();
     if (index_) index_->remove(id);
     affected = scales_.erase(id, &to_search);
   }

@@ -196,7 +196,7 @@ class Collection {
     int64_t unsaved = 0;  // changes applied on top of the file
   };
   // The indexed shapes' median vertex and face counts and the 90th percentile of their face
-  // counts (caller holds a lock on state_).
+  // counts (caller holds a lock on state_), computed once after each change to entries_.
   CollectionResolution resolution() const;
   // Replaces the in-memory state with the store's active vocabulary (caller holds write_).
   void reloadState(bool try_index_file);
@@ -239,6 +239,8 @@ class Collection {
   mutable std::shared_mutex state_;  // guards the members below
   std::optional<VocabularyRecord> active_;
   std::map<int64_t, Entry> entries_;     // every shape with a histogram under active_
+  mutable std::mutex resolution_mutex_;  // resolution() of entries_, reset when they change
+  mutable std::optional<CollectionResolution> resolution_;
   std::unique_ptr<PyramidIndex> index_;  // their pyramids
   NeighbourScales scales_;               // their nearest others (local scaling)
   std::string index_opened_;
