@@ -13,7 +13,7 @@ query was compared with and the mean time per query.
 
     python3 bench/query_resolution.py [--build build]
 
-Needs only Python 3 and a build; about a minute on two cores.
+Needs only Python 3 and a build; about 30 s on two cores.
 """
 import argparse
 import json
