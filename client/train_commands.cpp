@@ -69,7 +69,10 @@ int runStats(Connection& server, bool json, std::ostream& out, std::ostream& err
                           {"heavy_running", r.heavy_running()},
                           {"heavy_waiting", r.heavy_waiting()},
                           {"heavy_refused", r.heavy_refused()},
-                          {"heap_releases", r.heap_releases()}};
+                          {"heap_releases", r.heap_releases()},
+                          {"median_vertices", r.median_vertices()},
+                          {"median_faces", r.median_faces()},
+                          {"faces_90th", r.faces_90th()}};
       j["active"] = r.has_active() ? vocabularyJson(r.active()) : nlohmann::json();
       out << j.dump(2) << "\n";
     } else {
@@ -78,8 +81,11 @@ int runStats(Connection& server, bool json, std::ostream& out, std::ostream& err
           << "active vocabulary: "
           << (r.has_active() ? std::to_string(r.active().id()) + " (" + r.active().options() + ")"
                              : "none (run train)")
-          << "\nindex: " << r.index() << " over " << r.indexed() << " shapes\n"
-          << "defaults: " << r.defaults() << "\nserver " << r.version() << ", schema "
+          << "\nindex: " << r.index() << " over " << r.indexed() << " shapes\n";
+      if (r.median_faces() > 0)  // what a much finer query by mesh is compared against
+        out << "indexed shapes: median " << r.median_vertices() << " vertices and "
+            << r.median_faces() << " faces, 90 % at most " << r.faces_90th() << " faces\n";
+      out << "defaults: " << r.defaults() << "\nserver " << r.version() << ", schema "
           << r.schema_version() << "\nheavy calls: " << r.heavy_running() << " running, "
           << r.heavy_waiting() << " waiting, " << r.heavy_refused()
           << " refused as busy; freed memory given back " << r.heap_releases() << " times\n";

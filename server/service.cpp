@@ -322,6 +322,9 @@ Status ShapeService::Stats(grpc::ServerContext* context, const v1::StatsRequest*
     reply->set_heavy_waiting(guard_.admission().waiting());
     reply->set_heavy_refused(guard_.admission().refused());
     reply->set_heap_releases(guard_.heapReleases());
+    reply->set_median_vertices(s.resolution.vertices);
+    reply->set_median_faces(s.resolution.faces);
+    reply->set_faces_90th(s.resolution.faces_high);
     return Status::OK;
   });
 }

@@ -345,6 +345,9 @@ v1::StatsReply someStats(bool active) {
   r.set_heavy_refused(5);
   r.set_heap_releases(4);
   if (active) {
+    r.set_median_vertices(252);
+    r.set_median_faces(500);
+    r.set_faces_90th(504);
     r.mutable_active()->set_id(2);
     r.mutable_active()->set_options("vocab 32, soft");
   }
@@ -360,6 +363,7 @@ TEST_F(ClientTest, StatsPrintsTextAndJson) {
             "20 shapes (18 labelled), 2 vocabularies, 4096 bytes on disk\n"
             "active vocabulary: 2 (vocab 32, soft)\n"
             "index: exact over 20 shapes\n"
+            "indexed shapes: median 252 vertices and 500 faces, 90 % at most 504 faces\n"
             "defaults: vocab 32\n"
             "server 0.1.0, schema 3\n"
             "heavy calls: 1 running, 2 waiting, 5 refused as busy; freed memory given back 4 "
@@ -373,6 +377,7 @@ TEST_F(ClientTest, StatsPrintsTextAndJson) {
   EXPECT_EQ(j["schema_version"], 3);
   EXPECT_EQ(j["heavy_refused"], 5);
   EXPECT_EQ(j["heap_releases"], 4);
+  EXPECT_EQ(j["median_faces"], 0);  // nothing indexed without a vocabulary
   EXPECT_TRUE(j["active"].is_null());
 }
 

@@ -848,6 +848,7 @@ CollectionStats Collection::stats() {
   s.index_opened = index_opened_;
   s.index_open_seconds = index_open_seconds_;
   s.indexed = index_ ? index_->size() : 0;
+  s.resolution = resolution();
   return s;
 }
 

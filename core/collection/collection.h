@@ -110,6 +110,7 @@ struct CollectionStats {
   std::optional<VocabularyRecord> active;
   std::string index, defaults, features;
   std::string index_opened;  // how the served index was made: loaded (and what was applied), built
+  CollectionResolution resolution;  // the indexed shapes' sizes (queries by mesh)
   double index_open_seconds = 0;
   int schema_version = 0;
 };

@@ -178,11 +178,15 @@ def test_stored_shape_is_its_own_best_match(client: Client, collection: Collecti
 
 
 def test_a_much_finer_mesh_is_compared_at_the_collections_size(client: Client) -> None:
-    # The collection's meshes have 320-672 faces; this torus has 9,216.
+    # The collection's meshes have 320-672 faces (other tests add and delete some); this
+    # torus has 9,216.
+    stats = client.stats()
+    assert stats.median_faces == 320 and stats.median_vertices == 162
+    assert 528 <= stats.faces_90th <= 672
     fine = meshgen.torus(nu=96, nv=48)
     met = client.query(fine, k=3)
     assert met.query_simplified_from == 9216
-    assert 280 <= met.query_faces <= 320  # the median, 320
+    assert 280 <= met.query_faces <= 320  # the median
     assert met[0].label == "torus"
     sent = client.query(fine, k=3, as_sent=True)
     assert sent.query_simplified_from == 0 and sent.query_faces == 9216

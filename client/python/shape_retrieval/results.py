@@ -202,6 +202,9 @@ class Stats:
     heavy_waiting: int
     heavy_refused: int
     heap_releases: int
+    median_vertices: int = 0  # the indexed shapes' sizes: a query by mesh with more than
+    median_faces: int = 0     # twice faces_90th faces is simplified to median_faces first
+    faces_90th: int = 0
 
     @classmethod
     def from_proto(cls, r: Any) -> "Stats":
@@ -210,7 +213,8 @@ class Stats:
                    Vocabulary.from_proto(r.active) if r.HasField("active") else None,
                    r.index, r.indexed, r.database_bytes, r.defaults, r.version,
                    r.schema_version, r.features, r.heavy_running, r.heavy_waiting,
-                   r.heavy_refused, r.heap_releases)
+                   r.heavy_refused, r.heap_releases, r.median_vertices, r.median_faces,
+                   r.faces_90th)
 
 
 @dataclass(frozen=True)
