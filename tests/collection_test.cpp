@@ -22,6 +22,13 @@ TEST(Collection, AFinerQueryIsComparedAtTheCollectionsResolution) {
   options.pipeline.vocabulary.restarts = 1;
   options.pipeline.local_scale = 4;
   options.pipeline.diffusion.neighbours = 0;
+  // Extraction as an extraction worker does it, counted.
+  int extractions = 0;
+  options.extractor = [&](const IngestInput& in, const Cancellation& cancel) {
+    ++extractions;
+    return extractShape(in.bytes, in.format, in.name, options.pipeline, {}, false, cancel,
+                        in.query_collection);
+  };
   const double radius[3] = {0.2, 0.45, 0.7}, length[3] = {3.0, 1.2, 0.2};
   auto pose = [&](int k, int p) {
     return bendMesh(capsule(radius[k], length[k], 12 + p, 16 + 2 * p), length[k] / 2, 0.5 * p, 0.6);
@@ -42,8 +49,10 @@ TEST(Collection, AFinerQueryIsComparedAtTheCollectionsResolution) {
   const Mesh fine = test::subdivided(
       test::subdivided(bendMesh(capsule(radius[1], length[1], 13, 18), length[1] / 2, 0.25, 0.6)));
   const std::string bytes = test::offBytes(fine);
+  ASSERT_EQ(extractions, 12);
   const QueryResult met = c.queryByMesh(bytes, "off", 12);
   const QueryResult sent = c.queryByMesh(bytes, "off", 12, false, true);
+  EXPECT_EQ(extractions, 14);
   std::nth_element(faces.begin(), faces.begin() + 6, faces.end());
   EXPECT_EQ(met.query_simplified_from, fine.numFaces());
   EXPECT_LE(met.query_faces, faces[6]);
@@ -66,11 +75,15 @@ TEST(Collection, AFinerQueryIsComparedAtTheCollectionsResolution) {
   EXPECT_GT(nearest(met, false) / nearest(met, true),
             2 * nearest(sent, false) / nearest(sent, true));
 
-  // Once stored, the same bytes are compared as they were stored: the shape comes first, at 0.
+  // Once stored, the same bytes are that shape, ranked by its stored features (not extracted
+  // again): it comes first, at 0.
   const IngestResult stored = c.ingest({"fine.off", "off", "class1", {}, bytes, {}});
   EXPECT_EQ(stored.faces, fine.numFaces());
+  EXPECT_EQ(extractions, 15);
   const QueryResult again = c.queryByMesh(bytes, "off", 3);
+  EXPECT_EQ(extractions, 15);
   EXPECT_EQ(again.query_simplified_from, 0);
+  EXPECT_EQ(again.query_faces, fine.numFaces());
   ASSERT_FALSE(again.matches.empty());
   EXPECT_EQ(again.matches[0].id, stored.id);
   EXPECT_EQ(again.matches[0].distance, 0.0);

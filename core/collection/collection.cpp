@@ -617,15 +617,23 @@ QueryResult Collection::queryByMesh(const std::string& bytes, const std::string&
                                     bool exact, bool as_sent, const Cancellation& cancel) {
   checkTopK(top_k);
   Stopwatch watch;
-  // A stored mesh, sent again, is compared as it was stored (and so comes first, at 0).
-  if (!as_sent && store_->findDuplicate(bytes)) as_sent = true;
+  // A stored mesh sent again is that shape: ranked by its stored features (so it comes first,
+  // at 0), which are not computed again.
+  const std::optional<int64_t> stored = store_->findDuplicate(bytes);
   CollectionResolution collection;
   {
     std::shared_lock<std::shared_mutex> lock(state_);
     if (!active_)
       throw Error(ErrorCode::kNotTrained,
                   "no vocabulary is trained yet: call TrainVocabulary (shape-client train) first");
-    if (!as_sent) collection = resolution();
+    if (const PyramidView* pyramid = stored ? index_->pyramid(*stored) : nullptr) {
+      QueryResult r = rank(*pyramid, 0, top_k, exact);
+      const auto e = entries_.find(*stored);
+      r.query_faces = e == entries_.end() ? 0 : e->second.faces;
+      r.seconds = watch.lap();
+      return r;
+    }
+    if (!as_sent && !stored) collection = resolution();
   }
   // With extraction workers the query's features come from one of them, as an ingest's do
   // (bit-identical to this process's, so the ranking is the same).

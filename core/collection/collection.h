@@ -146,7 +146,8 @@ class Collection {
   QueryResult queryById(int64_t id, int top_k, bool exact = false);
   // A mesh with more than twice the faces of nine in ten of the collection's shapes, and more
   // eigenpairs by its vertex count than the median one, is simplified to the median face
-  // count first (queryTargetFaces), unless `as_sent` or the same bytes are stored.
+  // count first (queryTargetFaces), unless `as_sent`. A mesh whose bytes are stored is ranked
+  // by that shape's stored features.
   QueryResult queryByMesh(const std::string& bytes, const std::string& format, int top_k,
                           bool exact = false, bool as_sent = false,
                           const Cancellation& cancel = {});

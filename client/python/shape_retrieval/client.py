@@ -220,7 +220,7 @@ class Client:
         ranks every stored shape instead of the index's candidates. A mesh with over twice
         the faces of nine in ten stored shapes is simplified to their median face count
         first (``Matches.query_simplified_from`` then says from how many), unless
-        ``as_sent`` (or its bytes are stored).
+        ``as_sent``; a mesh whose bytes are stored is ranked by that shape's stored features.
         Before any vocabulary is trained: FailedPreconditionError.
         """
         pb = self._pb
