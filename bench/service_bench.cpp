@@ -100,6 +100,11 @@ Latency summarize(std::vector<double> ms) {
   return l;
 }
 
+// A stored mesh's file with a comment line added: the same mesh, but bytes the store does not
+// hold, so a query by it computes its features (a stored file's bytes are answered from the
+// stored features).
+std::string notStored(const std::string& mesh) { return mesh + "\n# a client's copy\n"; }
+
 void queryLatencies(Served& s, const std::vector<int64_t>& ids,
                     const std::vector<std::string>& meshes, int queries, int mesh_queries,
                     const std::string& label) {
@@ -125,7 +130,7 @@ void queryLatencies(Served& s, const std::vector<int64_t>& ids,
   }
   for (int q = 0; q < mesh_queries; ++q) {
     shape::v1::QueryRequest req;
-    req.set_mesh(meshes[(q * 31) % meshes.size()]);
+    req.set_mesh(notStored(meshes[(q * 31) % meshes.size()]));
     req.set_format("");
     timed(req, &by_mesh);
   }
@@ -161,7 +166,7 @@ void underLoad(Served& s, const std::vector<int64_t>& ids, const std::string& bi
     load.emplace_back([&] {
       while (!stop) {
         shape::v1::QueryRequest req;
-        req.set_mesh(big_mesh);
+        req.set_mesh(notStored(big_mesh));
         req.set_top_k(10);
         shape::v1::QueryReply r;
         auto c = context();
