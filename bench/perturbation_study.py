@@ -122,12 +122,16 @@ VARIANTS = [
 ]
 
 
+def read_labels(folder):
+    """The (file name, class) rows of the folder's labels.tsv, in order."""
+    with open(os.path.join(folder, "labels.tsv")) as f:
+        return [tuple(line.rstrip("\n").split("\t")[:2]) for line in f if line.strip()]
+
+
 def make_variant(folder, change):
     os.makedirs(os.path.join(folder, "meshes"))
     seen, rows = set(), []
-    with open(os.path.join(SHREC, "labels.tsv")) as f:
-        labels = [line.rstrip("\n").split("\t") for line in f if line.strip()]
-    for name, label in labels:
+    for name, label in read_labels(SHREC):
         src = os.path.join(SHREC, "meshes", name)
         if change and label not in seen:
             seen.add(label)

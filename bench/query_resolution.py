@@ -25,7 +25,7 @@ import time
 
 HERE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(HERE, "bench"))
-from perturbation_study import SHREC, read_obj, subdivided, write_off  # noqa: E402
+from perturbation_study import SHREC, read_labels, read_obj, subdivided, write_off  # noqa: E402
 
 
 def main():
@@ -38,14 +38,8 @@ def main():
         sys.exit(f"no SHREC'11 data at {SHREC}: nothing to measure")
     if not (os.access(server_bin, os.X_OK) and os.access(client_bin, os.X_OK)):
         sys.exit(f"no shape-server and shape-client under {a.build}: build the project first")
-    labels = {}
-    with open(os.path.join(SHREC, "labels.tsv")) as f:
-        for line in f:
-            p = line.rstrip("\n").split("\t")
-            if len(p) >= 2:
-                labels[p[0]] = p[1]
     firsts = {}
-    for name, label in labels.items():
+    for name, label in read_labels(SHREC):
         firsts.setdefault(label, name)
     with tempfile.TemporaryDirectory(prefix="query-resolution-") as tmp:
         port_file = os.path.join(tmp, "port")
