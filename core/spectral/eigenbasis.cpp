@@ -254,18 +254,24 @@ int zeroEigenvalues(const Eigen::VectorXd& values) {
   return z;
 }
 
-double firstNonZeroEigenvalue(const Eigenbasis& basis) {
+namespace {
+
+// The index of the first non-zero eigenvalue; throws when every computed one is zero.
+int firstNonZeroIndex(const Eigenbasis& basis) {
   const int z = zeroEigenvalues(basis.values);
-  if (z < basis.size()) return basis.values[z];
+  if (z < basis.size()) return z;
   throw Error(ErrorCode::kNumericalFailure,
               "every computed eigenvalue is zero: compute more eigenpairs (k)");
 }
 
+}  // namespace
+
+double firstNonZeroEigenvalue(const Eigenbasis& basis) {
+  return basis.values[firstNonZeroIndex(basis)];
+}
+
 Eigen::VectorXd secondEigenvector(const Eigenbasis& basis) {
-  const double first = firstNonZeroEigenvalue(basis);
-  for (int l = 0; l < basis.size(); ++l)
-    if (basis.values[l] == first) return basis.vectors.col(l);
-  return basis.vectors.col(std::min(1, basis.size() - 1));
+  return basis.vectors.col(firstNonZeroIndex(basis));
 }
 
 }  // namespace shape
