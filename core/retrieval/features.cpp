@@ -18,27 +18,56 @@ ReadLimits readLimitsOf(const ShapeLimits& limits) {
   return r;
 }
 
-PreparedMesh readShapeMesh(const std::string& bytes, const std::string& format,
-                           const std::string& name, const RetrievalOptions& options,
-                           const ShapeLimits& limits) {
+namespace {
+
+// readShapeMesh, and with a `collection` (a query by mesh) the mesh prepared again from the
+// same parse, simplified to queryTargetFaces faces, when that picks it (*simplified_from:
+// its faces before).
+PreparedMesh readShapeMeshFor(const std::string& bytes, const std::string& format,
+                              const std::string& name, const RetrievalOptions& options,
+                              const ShapeLimits& limits, const CollectionResolution& collection,
+                              int* simplified_from) {
   if (bytes.empty()) throw Error(ErrorCode::kInvalidMesh, "the mesh is empty (no bytes sent)");
   if (static_cast<int64_t>(bytes.size()) > limits.max_mesh_bytes)
     throw Error(ErrorCode::kResourceExhausted,
                 "the mesh is " + std::to_string(bytes.size()) + " bytes, above the limit of " +
                     std::to_string(limits.max_mesh_bytes) + " (server flag --max-mesh-mb)");
-  PreparedMesh pm = loadMeshFromBytes(bytes, format.empty() ? formatFromPath(name) : format,
-                                      options.prepare, readLimitsOf(limits));
-  if (pm.mesh.numVertices() > limits.max_vertices)
-    throw Error(ErrorCode::kResourceExhausted,
-                "the mesh has " + std::to_string(pm.mesh.numVertices()) +
-                    " vertices, above the limit of " + std::to_string(limits.max_vertices) +
-                    " (server flag --max-vertices; or simplify it first)");
-  if (pm.mesh.numVertices() < kMinShapeVertices)
-    throw Error(ErrorCode::kInvalidMesh, "the mesh has " + std::to_string(pm.mesh.numVertices()) +
-                                             " vertices after repair; a shape needs at least " +
-                                             std::to_string(kMinShapeVertices) +
-                                             " (e.g. a tetrahedron)");
+  ReadReport read;
+  const Mesh raw = readMeshFromBytes(bytes, format.empty() ? formatFromPath(name) : format, &read,
+                                     readLimitsOf(limits));
+  auto prepare = [&](const PrepareOptions& how) {
+    PreparedMesh pm = prepareMesh(raw, how);
+    pm.read = read;
+    if (pm.mesh.numVertices() > limits.max_vertices)
+      throw Error(ErrorCode::kResourceExhausted,
+                  "the mesh has " + std::to_string(pm.mesh.numVertices()) +
+                      " vertices, above the limit of " + std::to_string(limits.max_vertices) +
+                      " (server flag --max-vertices; or simplify it first)");
+    if (pm.mesh.numVertices() < kMinShapeVertices)
+      throw Error(ErrorCode::kInvalidMesh, "the mesh has " + std::to_string(pm.mesh.numVertices()) +
+                                               " vertices after repair; a shape needs at least " +
+                                               std::to_string(kMinShapeVertices) +
+                                               " (e.g. a tetrahedron)");
+    return pm;
+  };
+  PreparedMesh pm = prepare(options.prepare);
+  if (const int target = queryTargetFaces(pm.mesh, options, collection)) {
+    // Simplified as an ingest under --faces `target` would be.
+    PrepareOptions at = options.prepare;
+    at.target_faces = target;
+    *simplified_from = pm.mesh.numFaces();
+    pm = prepare(at);
+  }
   return pm;
+}
+
+}  // namespace
+
+PreparedMesh readShapeMesh(const std::string& bytes, const std::string& format,
+                           const std::string& name, const RetrievalOptions& options,
+                           const ShapeLimits& limits) {
+  int unused = 0;
+  return readShapeMeshFor(bytes, format, name, options, limits, {}, &unused);
 }
 
 Eigenbasis computeShapeSpectrum(const Mesh& mesh, const RetrievalOptions& options,
@@ -135,14 +164,8 @@ ShapeExtraction extractShape(const std::string& bytes, const std::string& format
                              const Cancellation& cancel, const CollectionResolution& collection) {
   Stopwatch watch;
   ShapeExtraction out;
-  PreparedMesh pm = readShapeMesh(bytes, format, name, options, limits);
-  if (const int target = queryTargetFaces(pm.mesh, options, collection)) {
-    // Read again and simplified as an ingest under --faces `target` would be.
-    RetrievalOptions at = options;
-    at.prepare.target_faces = target;
-    out.simplified_from = pm.mesh.numFaces();
-    pm = readShapeMesh(bytes, format, name, at, limits);
-  }
+  PreparedMesh pm =
+      readShapeMeshFor(bytes, format, name, options, limits, collection, &out.simplified_from);
   out.seconds["read"] = watch.lap();
   cancel.check("reading the mesh");
   out.format = pm.read.format;

@@ -103,9 +103,9 @@ int queryTargetFaces(const Mesh& query, const RetrievalOptions& options,
 
 // readShapeMesh, computeShapeSpectrum and computeShapeFeatures in one: a client's mesh file
 // to what a collection stores of it. With a `collection` (a query by mesh), a query that
-// queryTargetFaces picks is read again, simplified to that many faces (as --faces does), and
-// simplified_from says so. Deterministic: the same bytes and options give the same doubles bit
-// for bit on any machine running the same build. Throws what those throw.
+// queryTargetFaces picks is prepared again from the same parse, simplified to that many faces
+// (as --faces does), and simplified_from says so. Deterministic: the same bytes and options give
+// the same doubles bit for bit on any machine running the same build. Throws what those throw.
 ShapeExtraction extractShape(const std::string& bytes, const std::string& format,
                              const std::string& name, const RetrievalOptions& options,
                              const ShapeLimits& limits, bool keep_vectors,
