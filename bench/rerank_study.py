@@ -24,6 +24,8 @@ import os
 import subprocess
 import sys
 
+from perturbation_study import read_labels
+
 try:
     import numpy as np
 except ImportError:
@@ -57,12 +59,7 @@ def datasets(full_tosca=False):
 
 
 def labels_of(folder, names):
-    table = {}
-    with open(os.path.join(folder, "labels.tsv")) as f:
-        for line in f:
-            p = line.rstrip("\n").split("\t")
-            if len(p) >= 2:
-                table[p[0]] = p[1]
+    table = dict(read_labels(folder))
     out = []
     for n in names:
         b = os.path.basename(n)
