@@ -9,6 +9,7 @@
 #include <ostream>
 
 #include "command_util.h"
+#include "mesh/write_mesh.h"
 #include "util/error.h"
 #include "util/timer.h"
 
@@ -18,6 +19,7 @@ int runDescribe(const DescribeArgs& args, std::ostream& out, std::ostream& err) 
   return guardCommand(err, [&]() -> int {
     Stopwatch watch;
     const PreparedMesh pm = loadMesh(args.mesh_path, args.prepare);
+    if (!args.mesh_out.empty()) writeMesh(args.mesh_out, pm.mesh);
     const double t_load = watch.lap();
     const Eigen::SparseMatrix<double> C = cotanStiffness(pm.mesh);
     const Eigen::VectorXd M = lumpedMass(pm.mesh, args.eigen.mass);
@@ -123,6 +125,9 @@ ClientCommand addDescribeCommand(CLI::App& app) {
       ->default_val(0)
       ->check(CLI::NonNegativeNumber);
   c->add_option("--out", d.out_csv, "Write the #V x d descriptor matrix as CSV");
+  c->add_option("--mesh-out", d.mesh_out,
+                "Write the mesh the spectrum is computed on (.obj, .off or .ply): repaired, "
+                "decimated and at unit area");
   c->add_flag("--json", d.json, "Print one JSON object instead of the report");
   return {c, [a](Connection&) {
             DescribeArgs& d = a->describe;

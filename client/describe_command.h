@@ -18,8 +18,9 @@ struct DescribeArgs {
   EigenOptions eigen;
   DescriptorOptions descriptor;
   PrepareOptions prepare;
-  std::string out_csv;  // write the #V by d descriptor matrix here when non-empty
-  bool json = false;    // one JSON object on `out` instead of the text report
+  std::string out_csv;   // write the #V by d descriptor matrix here when non-empty
+  std::string mesh_out;  // write the prepared (repaired, decimated, unit-area) mesh here
+  bool json = false;     // one JSON object on `out` instead of the text report
 };
 
 // Returns the process exit code: 0 on success, 1 when the mesh or a solver failed (the

@@ -8,6 +8,7 @@
 
 #include "describe_command.h"
 #include "mesh/primitives.h"
+#include "mesh/read_mesh.h"
 #include "mesh/write_mesh.h"
 #include "test_util.h"
 
@@ -42,6 +43,39 @@ TEST(Describe, JsonReportsMeshSpectrumAndTimes) {
   }
   EXPECT_EQ(rows, 288);
   EXPECT_EQ(cols, 14);  // R = 4
+}
+
+TEST(Describe, MeshOutIsTheDecimatedUnitAreaMeshTheSpectrumIsOf) {
+  test::TempDir dir("describe-mesh-out");
+  writeMesh(dir.file("t.off"), torus(3.0, 1.2, 24, 12));  // 576 faces, area far from 1
+  DescribeArgs a;
+  a.mesh_path = dir.file("t.off");
+  a.eigen.k = 12;
+  a.json = true;
+  a.prepare.target_faces = 300;
+  a.mesh_out = dir.file("prepared.obj");
+  std::ostringstream out, err;
+  ASSERT_EQ(runDescribe(a, out, err), 0) << err.str();
+  const nlohmann::json j = nlohmann::json::parse(out.str());
+  const Mesh written = readMesh(a.mesh_out);
+  EXPECT_EQ(written.numFaces(), j["faces"].get<int>());
+  EXPECT_EQ(written.numVertices(), j["vertices"].get<int>());
+  EXPECT_LE(written.numFaces(), 300);
+  EXPECT_NEAR(surfaceArea(written), 1.0, 1e-9);
+  // The spectrum of the written mesh is the one reported.
+  a.mesh_path = a.mesh_out;
+  a.prepare.target_faces = 0;
+  a.mesh_out.clear();
+  std::ostringstream again, err2;
+  ASSERT_EQ(runDescribe(a, again, err2), 0) << err2.str();
+  const nlohmann::json k = nlohmann::json::parse(again.str());
+  for (int i = 1; i < 12; ++i)
+    EXPECT_NEAR(k["eigenvalues"][i].get<double>(), j["eigenvalues"][i].get<double>(),
+                1e-6 * j["eigenvalues"][i].get<double>());
+  a.mesh_out = dir.file("no-such-dir/x.obj");
+  std::ostringstream out3, err3;
+  EXPECT_EQ(runDescribe(a, out3, err3), 1);
+  EXPECT_NE(err3.str().find("no-such-dir"), std::string::npos) << err3.str();
 }
 
 TEST(Describe, InvalidMeshExitsNonZeroWithTheReason) {
