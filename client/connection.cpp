@@ -117,7 +117,9 @@ nlohmann::json vocabularyJson(const v1::VocabularyInfo& v) {
           {"histograms", v.histograms()},
           {"created_at", v.created_at()},
           {"spectrum", v.spectrum()},
-          {"spectrum_weight", v.spectrum_weight()}};
+          {"spectrum_weight", v.spectrum_weight()},
+          {"geodesic", v.geodesic()},
+          {"geodesic_weight", v.geodesic_weight()}};
 }
 
 }  // namespace shape

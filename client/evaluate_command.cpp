@@ -117,6 +117,8 @@ int runEvaluate(const EvaluateArgs& args, std::ostream& out, std::ostream& err) 
                                 r.vocabulary.channels[c].weight);
     if (args.options.pyramid.spectrum > 0)
       view.numbers.emplace_back("spectrum_weight", r.vocabulary.spectrum_weight);
+    if (args.options.pyramid.geodesic > 0)
+      view.numbers.emplace_back("geodesic_weight", r.vocabulary.geodesic_weight);
     view.footer =
         " (cache hits " + std::to_string(r.cache_hits) + "/" + std::to_string(r.shapes) + ")";
     if (!args.matrix.empty()) writeMatrix(args.matrix, ds, r.distances);
@@ -131,6 +133,7 @@ ClientCommand addEvaluateCommand(CLI::App& app) {
     std::string descriptor = descriptorChannelsName(RetrievalOptions()), coding, combine, distance,
                 scales = "paper";
     bool local = false, raw = false;
+    int geodesic_faces = 1000;
   };
   auto a = std::make_shared<Args>();
   EvaluateArgs& ev = a->evaluate;
@@ -186,6 +189,20 @@ ClientCommand addEvaluateCommand(CLI::App& app) {
                 "histograms (shape-DNA; 0 = none, SPEC's method)")
       ->default_val(o.pyramid.spectrum)
       ->check(CLI::Range(0, 1000));
+  c->add_option("--geodesic", o.pyramid.geodesic,
+                "Geodesic channel: the N largest eigenvalues of the geodesic distance kernel "
+                "compared beside the histograms (0 = none; at most 100)")
+      ->default_val(o.pyramid.geodesic)
+      ->check(CLI::Range(0, 100));
+  c->add_option("--geodesic-faces", a->geodesic_faces,
+                "Geodesic channel's mesh: a copy of each mesh simplified to at most F faces")
+      ->default_val(a->geodesic_faces)
+      ->check(CLI::Range(4, 100000));
+  c->add_option("--global-weight", o.pyramid.global_weight,
+                "Weight of each global channel (spectrum, geodesic) as a fraction of one "
+                "descriptor channel's mean distance")
+      ->default_val(o.pyramid.global_weight)
+      ->check(CLI::Range(0.0, 100.0));
   c->add_option("--combine", a->combine, "Level combination: single, sum, spm")
       ->default_val(combineName(o.pyramid.combine))
       ->check(CLI::IsMember({"single", "sum", "spm"}));
@@ -236,6 +253,7 @@ ClientCommand addEvaluateCommand(CLI::App& app) {
             ev.options.vocabulary.normalize_rows = !a->raw;
             ev.options.pyramid.combine = parseCombine(a->combine);
             ev.options.pyramid.distance = parseHistogramDistance(a->distance);
+            ev.options.geodesic_faces = ev.options.pyramid.geodesic > 0 ? a->geodesic_faces : 0;
             if (!a->local) return runEvaluateServer(server, ev, std::cout, std::cerr);
             return runEvaluate(ev, std::cout, std::cerr);
           }};

@@ -17,6 +17,7 @@ grpc::Status trainVocabulary(Connection& server, const TrainArgs& a, v1::TrainRe
   req.set_coding(a.coding);
   if (a.levels) req.set_levels(*a.levels);
   if (a.spectrum) req.set_spectrum(*a.spectrum);
+  if (a.geodesic) req.set_geodesic(*a.geodesic);
   req.set_combine(a.combine);
   req.set_distance(a.distance);
   req.set_seed(a.seed);
@@ -97,7 +98,7 @@ int runStats(Connection& server, bool json, std::ostream& out, std::ostream& err
 ClientCommand addTrainCommand(CLI::App& app) {
   struct Args {
     TrainArgs train;
-    int levels = 0, spectrum = 0;
+    int levels = 0, spectrum = 0, geodesic = 0;
   };
   auto a = std::make_shared<Args>();
   TrainArgs& t = a->train;
@@ -116,6 +117,11 @@ ClientCommand addTrainCommand(CLI::App& app) {
                     "Spectrum channel: up to N eigenvalues compared beside the histograms "
                     "(0 = none; default: server's)")
           ->check(CLI::Range(0, 1000));
+  CLI::Option* geodesic =
+      c->add_option("--geodesic", a->geodesic,
+                    "Geodesic channel: the N largest eigenvalues of the geodesic distance kernel "
+                    "(0 = none; at most 100; default: server's)")
+          ->check(CLI::Range(0, 100));
   c->add_option("--combine", t.combine, "single, sum, spm")
       ->check(CLI::IsMember({"single", "sum", "spm"}));
   c->add_option("--distance", t.distance, "l1, l2, chi2")
@@ -124,9 +130,10 @@ ClientCommand addTrainCommand(CLI::App& app) {
   c->add_option("--restarts", t.restarts, "k-means restarts")->check(CLI::Range(1, 100));
   c->add_option("--activate", t.activate_id, "Make this stored vocabulary active instead");
   c->add_flag("--json", t.json, "Print one JSON object");
-  return {c, [a, levels, spectrum](Connection& server) {
+  return {c, [a, levels, spectrum, geodesic](Connection& server) {
             if (levels->count()) a->train.levels = a->levels;
             if (spectrum->count()) a->train.spectrum = a->spectrum;
+            if (geodesic->count()) a->train.geodesic = a->geodesic;
             return runTrain(server, a->train, std::cout, std::cerr);
           }};
 }

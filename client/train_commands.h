@@ -18,6 +18,7 @@ struct TrainArgs {
   int vocabulary_size = 0, restarts = 0;
   std::optional<int> levels;    // ISPM levels, 0 = no partitions; unset = the server's default
   std::optional<int> spectrum;  // spectrum channel terms, 0 = none; unset = the server's
+  std::optional<int> geodesic;  // geodesic channel terms, 0 = none; unset = the server's
   std::string coding, combine, distance;
   unsigned seed = 0;
   int64_t activate_id = 0;

@@ -38,7 +38,8 @@ add_library(shape_descriptors
   descriptors/wks.cpp
   descriptors/sihks.cpp
   descriptors/sgws.cpp
-  descriptors/descriptor.cpp)
+  descriptors/descriptor.cpp
+  descriptors/geodesic_spectrum.cpp)
 target_link_libraries(shape_descriptors PUBLIC shape_spectral PRIVATE OpenMP::OpenMP_CXX)
 shape_warnings(shape_descriptors)
 

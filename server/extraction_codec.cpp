@@ -46,10 +46,11 @@ v1::ExtractSummary extractionSummary(const ShapeExtraction& x) {
   s.set_descriptor_columns(static_cast<int>(f.descriptor.cols()));
   s.set_vector_columns(static_cast<int>(f.vectors.cols()));
   s.set_max_residual(f.max_residual);
+  s.set_geodesic(static_cast<int>(f.geodesic.size()));
   for (const auto& [k, v] : x.seconds) (*s.mutable_seconds())[k] = v;
-  s.set_data_bytes(
-      static_cast<int64_t>(sizeof(double) * (f.eigenvalues.size() + f.phi2.size() + f.mass.size() +
-                                             f.descriptor.size() + f.vectors.size())));
+  s.set_data_bytes(static_cast<int64_t>(sizeof(double) * (f.eigenvalues.size() + f.phi2.size() +
+                                                          f.mass.size() + f.descriptor.size() +
+                                                          f.vectors.size() + f.geodesic.size())));
   return s;
 }
 
@@ -65,6 +66,7 @@ std::string extractionData(const ShapeExtraction& x) {
   append(out, f.mass.data(), f.mass.size());
   append(out, f.descriptor.data(), f.descriptor.size());  // Eigen's default: column-major
   append(out, f.vectors.data(), f.vectors.size());
+  append(out, f.geodesic.data(), f.geodesic.size());
   return out;
 }
 
@@ -79,9 +81,10 @@ int64_t extractionDataBytes(const v1::ExtractSummary& s, int max_vertices) {
   bound(s.eigenvalues(), 1, kMaxColumns, "eigenvalues");
   bound(s.descriptor_columns(), 1, kMaxColumns, "descriptor columns");
   bound(s.vector_columns(), 0, kMaxColumns, "eigenvector columns");
+  bound(s.geodesic(), 0, kMaxColumns, "geodesic magnitudes");
   const int64_t v = s.vertices();
   const int64_t doubles =
-      s.eigenvalues() + 2 * v + v * s.descriptor_columns() + v * s.vector_columns();
+      s.eigenvalues() + 2 * v + v * s.descriptor_columns() + v * s.vector_columns() + s.geodesic();
   const int64_t bytes = doubles * static_cast<int64_t>(sizeof(double));
   if (s.data_bytes() != bytes)
     throw Error(ErrorCode::kInternal, "the worker's reply announces " +
@@ -116,6 +119,7 @@ ShapeExtraction decodeExtraction(const v1::ExtractSummary& s, const std::string&
   f.mass.resize(v);
   f.descriptor.resize(v, s.descriptor_columns());
   f.vectors.resize(s.vector_columns() ? v : 0, s.vector_columns());
+  f.geodesic.resize(s.geodesic());
   f.max_residual = s.max_residual();
   size_t at = 0;
   take(data, &at, f.eigenvalues.data(), f.eigenvalues.size());
@@ -123,6 +127,7 @@ ShapeExtraction decodeExtraction(const v1::ExtractSummary& s, const std::string&
   take(data, &at, f.mass.data(), v);
   take(data, &at, f.descriptor.data(), f.descriptor.size());
   take(data, &at, f.vectors.data(), f.vectors.size());
+  take(data, &at, f.geodesic.data(), f.geodesic.size());
   return x;
 }
 

@@ -106,12 +106,14 @@ TrainParams trainParamsOf(const v1::TrainRequest& r) {
   checkRange("vocabulary_size", r.vocabulary_size(), kMinVocabularySize, kMaxVocabularySize, true);
   if (r.has_levels()) checkRange("levels", r.levels(), 0, kMaxLevels, false);
   if (r.has_spectrum()) checkRange("spectrum", r.spectrum(), 0, kMaxSpectrum, false);
+  if (r.has_geodesic()) checkRange("geodesic", r.geodesic(), 0, kMaxGeodesic, false);
   checkRange("restarts", r.restarts(), 1, kMaxRestarts, true);
   checkRange("max_samples", r.max_samples(), 1, kMaxTrainSamples, true);
   if (r.vocabulary_size()) p.vocabulary_size = r.vocabulary_size();
   if (!r.coding().empty()) p.coding = parseCoding(r.coding());
   if (r.has_levels()) p.levels = r.levels();
   if (r.has_spectrum()) p.spectrum = r.spectrum();
+  if (r.has_geodesic()) p.geodesic = r.geodesic();
   if (!r.combine().empty()) p.combine = parseCombine(r.combine());
   if (!r.distance().empty()) p.distance = parseHistogramDistance(r.distance());
   if (r.seed()) p.seed = r.seed();

@@ -151,6 +151,15 @@ void addServerFlags(CLI::App& app, ServerFlags& f) {
                      "most N faces first, keeping their topology (0 = as sent)")
           ->default_val(options.pipeline.prepare.target_faces)
           ->check(CLI::Range(0, 100000000)),
+      app.add_option("--geodesic-faces", options.pipeline.geodesic_faces,
+                     "Geodesic channel's features of a new database: computed on a copy of each "
+                     "mesh simplified to at most F faces (0 = none)")
+          ->default_val(options.pipeline.geodesic_faces)
+          ->check(CLI::Range(0, 100000))
+          ->check([](const std::string& v) {
+            return v == "1" || v == "2" || v == "3" ? std::string("0 or at least 4")
+                                                    : std::string();
+          }),
   };
   app.parse_complete_callback([&f, feature_flags] {
     f.feature_flags_given = false;
@@ -158,7 +167,8 @@ void addServerFlags(CLI::App& app, ServerFlags& f) {
   });
   app.footer(
       "An existing database is opened with the feature options it was made with (--descriptor, "
-      "--k-fraction, --edges-per-wavelength, --faces) unless one of them is given; then they "
+      "--k-fraction, --edges-per-wavelength, --faces, --geodesic-faces) unless one of them is "
+      "given; then they "
       "must all match it.");
   app.add_option("--local-scale", options.pipeline.local_scale,
                  "Local scaling: read each histogram distance in units of the two shapes' "
@@ -187,6 +197,16 @@ void addServerFlags(CLI::App& app, ServerFlags& f) {
                  "histograms (0 = none)")
       ->default_val(options.pipeline.pyramid.spectrum)
       ->check(CLI::Range(0, 1000));
+  app.add_option("--geodesic", options.pipeline.pyramid.geodesic,
+                 "Geodesic channel of new vocabularies: the N largest eigenvalues of the geodesic "
+                 "distance kernel compared beside the histograms (0 = none; at most 100)")
+      ->default_val(options.pipeline.pyramid.geodesic)
+      ->check(CLI::Range(0, 100));
+  app.add_option("--global-weight", options.pipeline.pyramid.global_weight,
+                 "New vocabularies weight each global channel (spectrum, geodesic) at this "
+                 "fraction of a descriptor channel's mean distance")
+      ->default_val(options.pipeline.pyramid.global_weight)
+      ->check(CLI::Range(0.0, 100.0));
   app.add_flag("--keep-spectra", options.keep_spectra, "Store whole eigenvector matrices too");
   app.add_option("--token-file", f.token_file,
                  "File holding the token clients must send (or set SHAPE_SERVER_TOKEN); "

@@ -58,6 +58,8 @@ void fillVocabulary(const VocabularyRecord& v, v1::VocabularyInfo* out) {
   out->set_histograms(v.histograms);
   out->set_spectrum(v.pyramid.spectrum);
   out->set_spectrum_weight(v.vocabulary.spectrum_weight);
+  out->set_geodesic(v.pyramid.geodesic);
+  out->set_geodesic_weight(v.vocabulary.geodesic_weight);
   for (const VocabularyChannel& c : v.vocabulary.channels) {
     v1::VocabularyChannelInfo* ci = out->add_channels();
     ci->set_words(c.words);

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "descriptors/descriptor.h"
+#include "descriptors/geodesic_spectrum.h"
 #include "mesh/prepare_mesh.h"
 #include "mesh/primitives.h"
 #include "test_util.h"
@@ -108,6 +109,59 @@ TEST(Descriptors, InvariantToRigidMotionScaleAndVertexOrder) {
     // And the descriptor is not trivially constant over the shape.
     EXPECT_GT((d0.rowwise() - d0.colwise().mean()).norm(), 1e-3 * d0.norm());
   }
+}
+
+// The geodesic distance kernel of a sphere of radius R is diagonal in the spherical harmonics
+// (Funk–Hecke): μ_l = 2πR³ ∫ arccos(t) P_l(t) dt over [−1, 1], so μ_0 = 2π²R³, μ_1 = −π²R³/2
+// three times, μ_l = 0 for even l ≥ 2 and μ_3 = −π²R³/32 seven times.
+TEST(GeodesicSpectrum, SphereMatchesFunkHecke) {
+  Mesh sphere = icosphere(3);  // 642 vertices, 1,280 faces
+  normalizeArea(sphere);
+  const double R = 1 / std::sqrt(4 * M_PI), pi2R3 = M_PI * M_PI * R * R * R;
+  GeodesicSpectrumOptions o;
+  o.terms = 11;
+  o.max_faces = 100000;  // the mesh as it is
+  const Eigen::VectorXd mu = geodesicSpectrum(sphere, o);
+  ASSERT_EQ(mu.size(), 11);
+  // Paths along edges and shortcuts are a little longer than great circles.
+  EXPECT_NEAR(mu[0] / (2 * pi2R3), 1.0, 0.04);
+  for (int i = 1; i <= 3; ++i) EXPECT_NEAR(mu[i] / (pi2R3 / 2), 1.0, 0.06) << i;
+  for (int i = 4; i <= 10; ++i) EXPECT_NEAR(mu[i] / (pi2R3 / 32), 1.0, 0.25) << i;
+  for (int i = 1; i < mu.size(); ++i) EXPECT_LE(mu[i], mu[i - 1]);
+  // Without the shortcuts the top value would be about 8 % high; a coarser copy of the same
+  // sphere (the kernel's own decimation) gives nearly the same values.
+  o.max_faces = 600;
+  const Eigen::VectorXd coarse = geodesicSpectrum(sphere, o);
+  for (int i = 0; i <= 3; ++i) EXPECT_NEAR(coarse[i] / mu[i], 1.0, 0.04) << i;
+}
+
+TEST(GeodesicSpectrum, InvariantToRigidMotionScaleAndVertexOrderNotToShape) {
+  const Mesh base = bumpySphere();
+  const Mesh moved =
+      test::permuted(test::rigidScaled(base, test::randomRotation(5), 12.0, {1, 2, 3}),
+                     test::randomPermutation(base.numVertices(), 3));
+  GeodesicSpectrumOptions o;
+  o.terms = 40;
+  o.max_faces = 100000;
+  const Eigen::VectorXd a = geodesicSpectrum(prepareMesh(base).mesh, o);
+  const Eigen::VectorXd b = geodesicSpectrum(prepareMesh(moved).mesh, o);
+  ASSERT_EQ(a.size(), 40);
+  EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-9 * a[0]);
+  // A bent capsule keeps its geodesics, so its leading values (the smaller ones come in
+  // near-equal pairs, which bending splits); a torus of the same area does not share them.
+  const Mesh capsule_straight = capsule(0.3, 2.0, 24, 40);
+  const Mesh capsule_bent = bendMesh(capsule_straight, 1.3, 1.2, 0.3);
+  const Eigen::VectorXd s = geodesicSpectrum(prepareMesh(capsule_straight).mesh, o);
+  const Eigen::VectorXd t = geodesicSpectrum(prepareMesh(capsule_bent).mesh, o);
+  const Eigen::VectorXd u = geodesicSpectrum(prepareMesh(torus(1.0, 0.3, 40, 16)).mesh, o);
+  auto logDistance = [](const Eigen::VectorXd& x, const Eigen::VectorXd& y) {
+    double d = 0;
+    for (int i = 0; i < 4; ++i) d += std::abs(std::log(x[i] / y[i]));
+    return d;
+  };
+  EXPECT_LT(logDistance(s, t), 0.2 * logDistance(s, u));
+  EXPECT_THROW(geodesicSpectrum(base, {0, 1000}), Error);
+  EXPECT_THROW(geodesicSpectrum(base, {10, 3}), Error);
 }
 
 TEST(Descriptors, ParseNamesAndDimensions) {

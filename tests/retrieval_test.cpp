@@ -346,11 +346,13 @@ TEST(SpectrumChannel, PyramidDistanceAddsItAndTheFlipLeavesItAlone) {
   EXPECT_EQ(thrownCode([&] { pyramidDistance(plain, plain, K, o); }), "invalid_argument");
 }
 
-TEST(SpectrumChannel, CalibrationGivesItTheMeanDistanceOfOneDescriptorChannel) {
+TEST(SpectrumChannel, CalibrationGivesEachGlobalChannelItsShareOfOneDescriptorChannel) {
   RetrievalOptions o;
   o.vocabulary.size = 4;
   o.vocabulary.restarts = 1;
   ASSERT_GT(o.pyramid.spectrum, 0);  // on by default
+  ASSERT_GT(o.pyramid.geodesic, 0);
+  ASSERT_EQ(o.pyramid.global_weight, 0.7);
   // One level of partitions: no φ_2 flips, whose minimum over both channels at once is not
   // the sum of each channel's own.
   o.pyramid.levels = 0;
@@ -367,23 +369,44 @@ TEST(SpectrumChannel, CalibrationGivesItTheMeanDistanceOfOneDescriptorChannel) {
     f[i].phi2 = Eigen::VectorXd::LinSpaced(70, -1, 1);
     f[i].eigenvalues = Eigen::VectorXd::LinSpaced(40, 0.0, 100.0);
     for (int j = 1; j < 40; ++j) f[i].eigenvalues[j] *= jitter(rng);
+    f[i].geodesic = Eigen::VectorXd::LinSpaced(90, 1.0, 0.01);
+    for (int j = 0; j < 90; ++j) f[i].geodesic[j] *= jitter(rng);
     shapes[i] = trainingShape(f[i], "h" + std::to_string(i));
   }
-  const Vocabulary v = trainInHashOrder(shapes, o);
-  ASSERT_EQ(v.channels.size(), 2u);
+  // Over the shapes' pairs, the global part's mean distance against the histograms' (two
+  // descriptor channels, equalised by the calibration): each global channel 0.7 of one.
+  auto globalShare = [&](const RetrievalOptions& options, Vocabulary* out) {
+    const Vocabulary v = trainInHashOrder(shapes, options);
+    EXPECT_EQ(v.channels.size(), 2u);
+    double global = 0, total = 0;
+    std::vector<Eigen::VectorXd> x(S);
+    for (int i = 0; i < S; ++i)
+      x[i] = shapePyramid(f[i], v, options.coding, options.pyramid, false);
+    for (int i = 0; i < S; ++i)
+      for (int j = i + 1; j < S; ++j) {
+        global += spectrumPartDistance(x[i], x[j], v.size(), options.pyramid);
+        total += pyramidDistance(x[i], x[j], v.size(), options.pyramid);
+      }
+    *out = v;
+    return global / ((total - global) / 2);  // in units of one descriptor channel
+  };
+  Vocabulary v;
+  EXPECT_NEAR(globalShare(o, &v), 2 * 0.7, 1e-9);
   EXPECT_GT(v.spectrum_weight, 0);
-  EXPECT_NE(v.spectrum_weight, 1);
-  // Over the shapes' pairs: the channel's mean distance equals each weighted descriptor
-  // channel's (the calibration equalises those too), so the histograms' is twice it.
-  std::vector<Eigen::VectorXd> x(S);
-  for (int i = 0; i < S; ++i) x[i] = shapePyramid(f[i], v, o.coding, o.pyramid, false);
-  double spectrum = 0, total = 0;
-  for (int i = 0; i < S; ++i)
-    for (int j = i + 1; j < S; ++j) {
-      spectrum += spectrumPartDistance(x[i], x[j], v.size(), o.pyramid);
-      total += pyramidDistance(x[i], x[j], v.size(), o.pyramid);
-    }
-  EXPECT_NEAR(total - spectrum, 2 * spectrum, 1e-9 * total);
+  EXPECT_GT(v.geodesic_weight, 0);
+  EXPECT_NE(v.geodesic_weight, v.spectrum_weight);
+  RetrievalOptions spectrum_alone = o;
+  spectrum_alone.pyramid.geodesic = 0;
+  spectrum_alone.pyramid.global_weight = 1;
+  EXPECT_NEAR(globalShare(spectrum_alone, &v), 1.0, 1e-9);
+  RetrievalOptions geodesic_alone = o;
+  geodesic_alone.pyramid.spectrum = 0;
+  EXPECT_NEAR(globalShare(geodesic_alone, &v), 0.7, 1e-9);
+  // Shapes without geodesic magnitudes have none of the channel's terms: 0 between them.
+  RetrievalOptions only_geodesic = geodesic_alone;
+  for (ShapeFeatures& g : f) g.geodesic.resize(0);
+  EXPECT_NEAR(globalShare(only_geodesic, &v), 0.0, 1e-12);
+  EXPECT_EQ(v.geodesic_weight, 1);
   // Without eigenvalues the channel cannot be calibrated.
   for (TrainingShape& t : shapes) t.eigenvalues = nullptr;
   std::string message;
@@ -473,9 +496,15 @@ TEST(EigenpairRule, KeepsWhatTheMeshResolvesAndGrowsWithResolutionAsWeylSays) {
 
 // The wavelength rule is off by default and absent from the description then, so the
 // descriptions stored before the rule existed still match; the rule, when on, is part of it.
+// So is the geodesic channel's mesh size, on by default.
 TEST(EigenpairRule, DescriptionsCarryTheRuleOnlyWhenItIsOn) {
   RetrievalOptions o;
   EXPECT_EQ(describeFeatureOptions(o),
+            "faces=0 k=150 k_fraction=0.12 geodesic_faces=1000 mass=barycentric descriptor=sgws "
+            "R=3 scales=paper dedup=0");
+  RetrievalOptions before = o;
+  before.geodesic_faces = 0;
+  EXPECT_EQ(describeFeatureOptions(before),
             "faces=0 k=150 k_fraction=0.12 mass=barycentric descriptor=sgws R=3 "
             "scales=paper dedup=0");
   const PreparedMesh p = prepareMesh(icosphere(3), o.prepare);  // 642 vertices
@@ -498,6 +527,8 @@ TEST(FeatureOptions, ADescriptionReadsBackIntoTheOptionsThatMadeIt) {
   cases[4].descriptor.sgws.resolution = 2;
   cases[4].descriptor.sgws.scales = SgwsScales::kAuthors;
   cases[4].descriptor.sgws.drop_duplicates = true;
+  cases[3].geodesic_faces = 0;  // a database made before the geodesic channel
+  cases[4].geodesic_faces = 500;
   for (const RetrievalOptions& o : cases) {
     const std::string d = describeFeatureOptions(o);
     const RetrievalOptions r = withFeatureOptions(RetrievalOptions{}, d);
@@ -511,6 +542,7 @@ TEST(FeatureOptions, ADescriptionReadsBackIntoTheOptionsThatMadeIt) {
     EXPECT_EQ(r.descriptor.sgws.resolution, o.descriptor.sgws.resolution) << d;
     EXPECT_EQ(r.descriptor.sgws.scales, o.descriptor.sgws.scales) << d;
     EXPECT_EQ(r.descriptor.sgws.drop_duplicates, o.descriptor.sgws.drop_duplicates) << d;
+    EXPECT_EQ(r.geodesic_faces, o.geodesic_faces) << d;
   }
   // A rule that is off in the description is off in the result, whatever the base says.
   RetrievalOptions base;
@@ -523,7 +555,10 @@ TEST(FeatureOptions, ADescriptionReadsBackIntoTheOptionsThatMadeIt) {
           "faces=0 k=150", good + " colour=red", "faces=x" + good.substr(7),
           "faces=0 k=1e9 k_fraction=0.12 mass=barycentric descriptor=sgws R=3 scales=paper dedup=0",
           "faces=0 k=150 k_fraction=0.12 mass=barycentric descriptor=sgwz R=3 scales=paper dedup=0",
-          "faces=0 k=150 k_fraction=0.12 mass=barycentric descriptor=fsg", std::string("nonsense")})
+          "faces=0 k=150 k_fraction=0.12 mass=barycentric descriptor=fsg",
+          "faces=0 k=150 k_fraction=0.12 geodesic_faces=2 mass=barycentric descriptor=sgws R=3 "
+          "scales=paper dedup=0",
+          std::string("nonsense")})
     EXPECT_EQ(thrownCode([&] { withFeatureOptions(RetrievalOptions{}, bad); }), "invalid_argument")
         << bad;
 }
@@ -772,7 +807,8 @@ TEST(Cancellation, AFiredCancellationStopsKMeansTrainingAndDistances) {
   RetrievalOptions o;
   o.vocabulary.size = 4;
   o.vocabulary.restarts = 1;
-  o.pyramid.spectrum = 0;                  // the histograms alone
+  o.pyramid.spectrum = 0;  // the histograms alone
+  o.pyramid.geodesic = 0;
   setDescriptorChannels(o, "sgws+sihks");  // two channels, so the weights are calibrated
   const std::vector<int> dims = channelDimensions(o);
   ASSERT_EQ(dims.size(), 2u);

@@ -70,7 +70,8 @@ TEST(Store, ShapesRoundTripWithFeaturesPagingAndCascadingDelete) {
   Store store(dir.file("s.db"));
   EXPECT_EQ(store.schemaVersion(), Store::kSchemaVersion);
   bool dup = true;
-  const ShapeFeatures f = someFeatures(10, 3, 1);
+  ShapeFeatures f = someFeatures(10, 3, 1);
+  f.geodesic = Eigen::VectorXd::LinSpaced(100, 0.5, 0.001);  // b has none
   const int64_t a = store.insertShape(someShape("a.off", "cat"), "mesh a", f, 0, nullptr, &dup);
   EXPECT_FALSE(dup);
   const int64_t b = store.insertShape(someShape("b.off", "dog"), "mesh b", someFeatures(10, 3, 2),
@@ -96,6 +97,8 @@ TEST(Store, ShapesRoundTripWithFeaturesPagingAndCascadingDelete) {
   EXPECT_EQ(features[0].first, a);
   EXPECT_EQ(features[0].second.descriptor, f.descriptor);
   EXPECT_EQ(features[0].second.phi2, f.phi2);
+  EXPECT_EQ(features[0].second.geodesic, f.geodesic);
+  EXPECT_EQ(features[1].second.geodesic.size(), 0);
 
   int64_t total = 0;
   auto page = store.listShapes(0, 1, "", &total);
@@ -144,6 +147,8 @@ TEST(Store, VocabulariesAreVersionedAndAFailedWriteLeavesNothing) {
   EXPECT_TRUE(back.vocabulary.channels.empty());
   EXPECT_EQ(back.pyramid.spectrum, 0);
   EXPECT_EQ(back.vocabulary.spectrum_weight, 1);
+  EXPECT_EQ(back.pyramid.geodesic, 0);
+  EXPECT_EQ(back.vocabulary.geodesic_weight, 1);
 
   // A fused vocabulary (2 channels of 2 words) keeps its channels and its per-channel size.
   VocabularyRecord f = someVocabulary(4, 3);
@@ -151,10 +156,14 @@ TEST(Store, VocabulariesAreVersionedAndAFailedWriteLeavesNothing) {
   f.vocabulary.channels = {{2, 2, 0.25, 1.5}, {2, 1, 0.125, 0.5}};
   f.pyramid.spectrum = 80;  // and a spectrum channel with its weight
   f.vocabulary.spectrum_weight = 0.0123456789012345;
+  f.pyramid.geodesic = 80;  // and a geodesic channel with its own
+  f.vocabulary.geodesic_weight = 0.0234567890123456;
   const int64_t v3 = store.insertVocabulary(f, {}, false);
   const VocabularyRecord fb = store.getVocabulary(v3);
   EXPECT_EQ(fb.pyramid.spectrum, 80);
   EXPECT_EQ(fb.vocabulary.spectrum_weight, 0.0123456789012345);
+  EXPECT_EQ(fb.pyramid.geodesic, 80);
+  EXPECT_EQ(fb.vocabulary.geodesic_weight, 0.0234567890123456);
   ASSERT_EQ(fb.vocabulary.channels.size(), 2u);
   EXPECT_EQ(fb.vocabulary.channels[1].s, 0.125);
   EXPECT_EQ(fb.vocabulary.channels[0].weight, 1.5);

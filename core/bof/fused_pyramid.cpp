@@ -47,13 +47,14 @@ Eigen::VectorXd fusedPyramid(const Eigen::MatrixXd& descriptor, const Eigen::Vec
 
 void calibrateChannelWeights(Vocabulary& v, const std::vector<PyramidInput>& shapes, Coding coding,
                              const PyramidOptions& pyramid, const Cancellation& cancel) {
-  const bool fused = v.channels.size() >= 2, spectrum = pyramid.spectrum > 0;
-  if (!fused && !spectrum) return;
+  const bool fused = v.channels.size() >= 2, spectrum = pyramid.spectrum > 0,
+             geodesic = pyramid.geodesic > 0;
+  if (!fused && !spectrum && !geodesic) return;
   constexpr size_t kCalibrationShapes = 200;
   const size_t S = std::min(shapes.size(), kCalibrationShapes);
   const int C = fused ? static_cast<int>(v.channels.size()) : 1;
   std::vector<std::vector<Eigen::VectorXd>> pyr(C, std::vector<Eigen::VectorXd>(S));
-  std::vector<Eigen::VectorXd> spec(spectrum ? S : 0);
+  std::vector<Eigen::VectorXd> spec(spectrum ? S : 0), geo(geodesic ? S : 0);
   ParallelErrors errors;  // a malformed shape (φ_2 of the wrong size), an allocation, a cancel
 #pragma omp parallel for schedule(dynamic, 4)
   for (int i = 0; i < static_cast<int>(S); ++i) {
@@ -73,12 +74,16 @@ void calibrateChannelWeights(Vocabulary& v, const std::vector<PyramidInput>& sha
           throw Error(ErrorCode::kInvalidArgument, "the spectrum channel needs eigenvalues");
         spec[i] = spectrumEntries(*t.eigenvalues, pyramid.spectrum, 1.0);
       }
+      if (geodesic)
+        geo[i] =
+            geodesicEntries(t.geodesic ? *t.geodesic : Eigen::VectorXd(), pyramid.geodesic, 1.0);
     });
   }
   errors.rethrow();
   const double pairs = S > 1 ? static_cast<double>(S) * (S - 1) / 2 : 0.0;
   PyramidOptions alone = pyramid;  // the partitions only
   alone.spectrum = 0;
+  alone.geodesic = 0;
   std::vector<double> mean(C, 0.0);
   for (int c = 0; c < C; ++c) {
     const Eigen::MatrixXd D =
@@ -90,13 +95,16 @@ void calibrateChannelWeights(Vocabulary& v, const std::vector<PyramidInput>& sha
   if (fused)
     for (int c = 0; c < C; ++c)
       v.channels[c].weight = mean[c] > 0 && overall > 0 ? overall / mean[c] : 1.0;
-  if (spectrum) {
+  // A global channel's weight: its mean distance becomes global_weight × `overall`.
+  auto calibrated = [&](const std::vector<Eigen::VectorXd>& entries) {
     double sum = 0;
     for (size_t i = 0; i < S; ++i)
-      for (size_t j = i + 1; j < S; ++j) sum += spectrumDistance(spec[i], spec[j]);
+      for (size_t j = i + 1; j < S; ++j) sum += spectrumDistance(entries[i], entries[j]);
     const double m = pairs > 0 ? sum / pairs : 0.0;
-    v.spectrum_weight = m > 0 && overall > 0 ? overall / m : 1.0;
-  }
+    return m > 0 && overall > 0 ? pyramid.global_weight * overall / m : 1.0;
+  };
+  if (spectrum) v.spectrum_weight = calibrated(spec);
+  if (geodesic) v.geodesic_weight = calibrated(geo);
 }
 
 }  // namespace shape

@@ -25,15 +25,17 @@ struct PyramidInput {
   const Eigen::VectorXd* phi2 = nullptr;
   const Eigen::VectorXd* weights = nullptr;      // nullptr = unweighted
   const Eigen::VectorXd* eigenvalues = nullptr;  // for the spectrum channel
+  const Eigen::VectorXd* geodesic = nullptr;     // for the geodesic channel (magnitudes)
 };
 
 // Sets each channel's weight to (mean over channels of the mean distance) / (this channel's
 // mean distance), the mean distances taken over the pairs of the first 200 shapes given, with
 // every channel's pyramid alone at weight 1; with pyramid.spectrum > 0, sets the spectrum
-// channel's weight so that its mean distance equals that same mean (it weighs as much as one
-// descriptor channel). Does nothing for one channel and no spectrum channel. Throws
-// Error(kInvalidArgument) for a shape whose φ_2 does not fit its descriptor or that lacks
-// eigenvalues the spectrum channel needs, Error(kCancelled) once `cancel` fires.
+// channel's weight so that its mean distance is pyramid.global_weight times that same mean,
+// and with pyramid.geodesic > 0 the geodesic channel's the same way (a shape without
+// geodesic magnitudes has none of its terms). Does nothing for one channel and no global
+// channel. Throws Error(kInvalidArgument) for a shape whose φ_2 does not fit its descriptor
+// or that lacks eigenvalues the spectrum channel needs, Error(kCancelled) once `cancel` fires.
 void calibrateChannelWeights(Vocabulary& vocabulary, const std::vector<PyramidInput>& shapes,
                              Coding coding, const PyramidOptions& pyramid,
                              const Cancellation& cancel = {});

@@ -15,7 +15,8 @@ namespace shape {
 int pyramidLength(int words, int levels) { return words * ((1 << (levels + 1)) - 1); }
 
 int vectorLength(int words, const PyramidOptions& options) {
-  return pyramidLength(words, options.levels) + spectrumLength(options.spectrum);
+  return pyramidLength(words, options.levels) + spectrumLength(options.spectrum) +
+         spectrumLength(options.geodesic);
 }
 
 Eigen::VectorXd buildPyramid(const Eigen::MatrixXd& codes, const Eigen::VectorXd& phi2, int levels,
@@ -113,6 +114,19 @@ void checkLayout(const PyramidRef& a, const PyramidRef& b, int words,
     throw Error(ErrorCode::kInvalidArgument, "pyramid vectors do not match the options' layout");
 }
 
+// The global channels' part: the spectrum channel's block, then the geodesic channel's.
+double globalPart(const PyramidRef& a, const PyramidRef& b, int words,
+                  const PyramidOptions& options) {
+  Eigen::Index at = pyramidLength(words, options.levels);
+  double d = 0;
+  for (int terms : {options.spectrum, options.geodesic}) {
+    const Eigen::Index length = spectrumLength(terms);
+    if (length > 0) d += spectrumDistance(a.segment(at, length), b.segment(at, length));
+    at += length;
+  }
+  return d;
+}
+
 }  // namespace
 
 std::vector<double> levelDistances(const PyramidRef& a, const PyramidRef& b, int words,
@@ -179,19 +193,14 @@ PyramidParts pyramidParts(const PyramidRef& a, const PyramidRef& b, int words,
   const double d = combinedLevels(a, b, words, options, 0);
   PyramidParts parts;
   parts.histograms = d;
-  if (options.spectrum > 0) {
-    const Eigen::Index tail = pyramidLength(words, options.levels);
-    parts.spectrum = spectrumDistance(a.tail(a.size() - tail), b.tail(b.size() - tail));
-  }
+  parts.spectrum = globalPart(a, b, words, options);
   return parts;
 }
 
 double spectrumPartDistance(const PyramidRef& a, const PyramidRef& b, int words,
                             const PyramidOptions& options) {
   checkLayout(a, b, words, options);
-  if (options.spectrum <= 0) return 0;
-  const Eigen::Index tail = pyramidLength(words, options.levels);
-  return spectrumDistance(a.tail(a.size() - tail), b.tail(b.size() - tail));
+  return globalPart(a, b, words, options);
 }
 
 Eigen::MatrixXd distanceMatrix(const std::vector<Eigen::VectorXd>& pyramids, int words,

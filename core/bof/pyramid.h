@@ -25,13 +25,20 @@ struct PyramidOptions {
   // Eigenvalue terms of the spectrum channel after the partitions (bof/spectrum_channel.h);
   // 0 = none (SPEC's method).
   int spectrum = 0;
+  // Terms of the geodesic channel after the spectrum channel's (bof/spectrum_channel.h,
+  // geodesicEntries); 0 = none.
+  int geodesic = 0;
+  // At training each global channel is weighted so that its mean distance is this fraction
+  // of one descriptor channel's (bof/fused_pyramid.h, calibrateChannelWeights).
+  double global_weight = 1;
 };
 
 // Layout of a pyramid vector: level 0 (1 partition), level 1 (2), ..., level L (2^L); each
 // partition `words` entries. Length words * (2^(L+1) - 1).
 int pyramidLength(int words, int levels);
 
-// A shape's whole vector: the pyramid, then the spectrum channel's entries when it has one.
+// A shape's whole vector: the pyramid, then the spectrum channel's entries and the geodesic
+// channel's when it has them (the global channels).
 int vectorLength(int words, const PyramidOptions& options);
 
 // A shape's vector wherever it is kept: an Eigen::VectorXd or an index's row (no copy).
@@ -52,7 +59,8 @@ Eigen::VectorXd buildPyramid(const Eigen::MatrixXd& codes, const Eigen::VectorXd
 std::vector<double> levelDistances(const PyramidRef& a, const PyramidRef& b, int words,
                                    const PyramidOptions& options);
 
-// The spectrum channel's distance (bof/spectrum_channel.h; 0 without one).
+// The global channels' distance: the spectrum channel's plus the geodesic channel's
+// (bof/spectrum_channel.h; 0 without them).
 double spectrumPartDistance(const PyramidRef& a, const PyramidRef& b, int words,
                             const PyramidOptions& options);
 
@@ -63,7 +71,7 @@ double pyramidDistance(const PyramidRef& a, const PyramidRef& b, int words,
 // pyramidDistance in its two parts, in one pass: it is histograms + spectrum.
 struct PyramidParts {
   double histograms = 0;  // the combined level distances
-  double spectrum = 0;    // spectrumPartDistance()
+  double spectrum = 0;    // spectrumPartDistance(): both global channels
 };
 PyramidParts pyramidParts(const PyramidRef& a, const PyramidRef& b, int words,
                           const PyramidOptions& options);

@@ -19,6 +19,15 @@ Eigen::VectorXd spectrumEntries(const Eigen::VectorXd& eigenvalues, int terms, d
   return out;
 }
 
+Eigen::VectorXd geodesicEntries(const Eigen::VectorXd& magnitudes, int terms, double weight) {
+  Eigen::VectorXd out = Eigen::VectorXd::Zero(spectrumLength(terms));
+  if (terms <= 0) return out;
+  const int n = std::min(terms, static_cast<int>(magnitudes.size()));
+  out[0] = n;
+  for (int i = 1; i <= n; ++i) out[i] = weight * std::log(std::max(magnitudes[i - 1], 1e-300));
+  return out;
+}
+
 double spectrumDistance(const Eigen::Ref<const Eigen::VectorXd>& a,
                         const Eigen::Ref<const Eigen::VectorXd>& b) {
   if (a.size() == 0 || b.size() != a.size()) return 0;

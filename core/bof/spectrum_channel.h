@@ -28,6 +28,13 @@ inline int spectrumLength(int terms) { return terms > 0 ? terms + 1 : 0; }
 // log λ_{z−1+i} / i, the rest 0.
 Eigen::VectorXd spectrumEntries(const Eigen::VectorXd& eigenvalues, int terms, double weight);
 
+// The geodesic channel's entries (descriptors/geodesic_spectrum.h: the magnitudes of the
+// geodesic distance kernel's eigenvalues, largest first), weight w: the count n =
+// min(terms, magnitudes), then w log |μ_i| for i = 1..n, the rest 0 (spectrumLength(terms)
+// long, compared by spectrumDistance). Unweighted by i: the kernel's eigenvalues fall off
+// fast, and all of the first terms measured useful (docs/design.md "Geodesic channel").
+Eigen::VectorXd geodesicEntries(const Eigen::VectorXd& magnitudes, int terms, double weight);
+
 // The distance between two shapes' channel entries (spectrumLength(terms) long each).
 double spectrumDistance(const Eigen::Ref<const Eigen::VectorXd>& a,
                         const Eigen::Ref<const Eigen::VectorXd>& b);

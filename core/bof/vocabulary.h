@@ -47,8 +47,10 @@ struct Vocabulary {
   // `s` is channel 0's, and codes come out channel after channel.
   std::vector<VocabularyChannel> channels;
   // The spectrum channel's entries (bof/spectrum_channel.h) are multiplied by this, set by
-  // calibrateChannelWeights so that the channel weighs as much as one descriptor channel.
+  // calibrateChannelWeights so that the channel weighs pyramid.global_weight of one
+  // descriptor channel; the geodesic channel's by geodesic_weight, the same way.
   double spectrum_weight = 1;
+  double geodesic_weight = 1;
 
   int size() const { return static_cast<int>(words.rows()); }
   int dimension() const { return static_cast<int>(words.cols()); }

@@ -778,6 +778,7 @@ VocabularyRecord Collection::train(const TrainParams& params, const Cancellation
     if (params.combine) o.pyramid.combine = *params.combine;
     if (params.distance) o.pyramid.distance = *params.distance;
     if (params.spectrum) o.pyramid.spectrum = *params.spectrum;
+    if (params.geodesic) o.pyramid.geodesic = *params.geodesic;
     if (params.seed) o.vocabulary.seed = *params.seed;
     if (params.restarts) o.vocabulary.restarts = *params.restarts;
     if (params.max_samples) o.vocabulary.max_samples = *params.max_samples;

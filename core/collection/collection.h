@@ -80,6 +80,7 @@ struct TrainParams {
   std::optional<Combine> combine;
   std::optional<HistogramDistance> distance;
   std::optional<int> spectrum;  // spectrum channel terms, 0 = none
+  std::optional<int> geodesic;  // geodesic channel terms, 0 = none
   std::optional<unsigned> seed;
   std::optional<int> restarts;
   std::optional<int> max_samples;  // descriptors sampled for k-means

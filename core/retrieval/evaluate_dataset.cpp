@@ -58,6 +58,9 @@ EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions&
         cancel.check("the evaluation");
         try {
           features[i] = computeShapeFeatures(basis, options, false, cancel);
+          if (options.pyramid.geodesic > 0)
+            features[i].geodesic =
+                cachedGeodesicSpectrum(bytes, dataset.items[i].path, per_shape, cache);
         } catch (const Error& e) {
           if (e.code() == ErrorCode::kCancelled) throw;
           throw Error(e.code(), dataset.items[i].path + ": " + e.what());

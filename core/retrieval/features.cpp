@@ -5,6 +5,7 @@
 
 #include "bof/fused_pyramid.h"
 #include "bof/spectrum_channel.h"
+#include "descriptors/geodesic_spectrum.h"
 #include "util/error.h"
 #include "util/timer.h"
 
@@ -115,6 +116,34 @@ Eigenbasis cachedShapeSpectrum(const std::string& bytes, const std::string& path
   }
 }
 
+Eigen::VectorXd shapeGeodesicSpectrum(const Mesh& mesh, const RetrievalOptions& options) {
+  if (options.geodesic_faces <= 0) return {};
+  GeodesicSpectrumOptions g;
+  g.terms = kGeodesicTerms;
+  g.max_faces = options.geodesic_faces;
+  return geodesicSpectrum(mesh, g);
+}
+
+Eigen::VectorXd cachedGeodesicSpectrum(const std::string& bytes, const std::string& path,
+                                       const RetrievalOptions& options,
+                                       const SpectrumCache& cache) {
+  if (options.geodesic_faces <= 0) return {};
+  std::ostringstream rule;
+  rule << "geodesic|faces=" << options.geodesic_faces << "|terms=" << kGeodesicTerms
+       << "|shortcuts";
+  const std::string key = SpectrumCache::key(bytes, options.prepare, EigenOptions{}, rule.str());
+  if (auto cached = cache.loadVector(key)) return *cached;
+  try {
+    const PreparedMesh pm = loadMeshFromBytes(bytes, formatFromPath(path), options.prepare);
+    Eigen::VectorXd g = shapeGeodesicSpectrum(pm.mesh, options);
+    cache.storeVector(key, g);
+    return g;
+  } catch (const Error& e) {
+    if (e.code() == ErrorCode::kCancelled) throw;
+    throw Error(e.code(), path + ": " + e.what());
+  }
+}
+
 Eigen::MatrixXd pointDescriptor(const Eigenbasis& basis, const RetrievalOptions& options,
                                 const Cancellation& cancel) {
   if (options.use_fsg) return fsgDescriptor(basis, options.fsg, cancel);
@@ -179,6 +208,9 @@ ShapeExtraction extractShape(const std::string& bytes, const std::string& format
   out.features = computeShapeFeatures(basis, options, keep_vectors, cancel);
   cancel.check("the descriptor");
   out.seconds["descriptor"] = watch.lap();
+  out.features.geodesic = shapeGeodesicSpectrum(pm.mesh, options);
+  cancel.check("the geodesic spectrum");
+  out.seconds["geodesic"] = watch.lap();
   return out;
 }
 
@@ -186,11 +218,13 @@ Eigen::VectorXd shapePyramid(const ShapeFeatures& f, const Vocabulary& vocabular
                              const PyramidOptions& pyramid, bool area_weighted) {
   Eigen::VectorXd p = fusedPyramid(f.descriptor, f.phi2, area_weighted ? &f.mass : nullptr,
                                    vocabulary, coding, pyramid.levels);
-  if (pyramid.spectrum <= 0) return p;
+  if (pyramid.spectrum <= 0 && pyramid.geodesic <= 0) return p;
   const Eigen::VectorXd s =
       spectrumEntries(f.eigenvalues, pyramid.spectrum, vocabulary.spectrum_weight);
-  Eigen::VectorXd out(p.size() + s.size());
-  out << p, s;
+  const Eigen::VectorXd g =
+      geodesicEntries(f.geodesic, pyramid.geodesic, vocabulary.geodesic_weight);
+  Eigen::VectorXd out(p.size() + s.size() + g.size());
+  out << p, s, g;
   return out;
 }
 

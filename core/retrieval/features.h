@@ -25,6 +25,9 @@ struct ShapeFeatures {
   Eigen::VectorXd mass;        // #V lumped mass (area weighting)
   Eigen::MatrixXd descriptor;  // #V by d: the channels side by side
   Eigen::MatrixXd vectors;     // #V by k; empty unless the whole spectrum is kept
+  // The geodesic channel's magnitudes (descriptors/geodesic_spectrum.h), up to
+  // kGeodesicTerms, largest first; empty when the options compute none.
+  Eigen::VectorXd geodesic;
   double max_residual = 0;
 };
 
@@ -66,8 +69,21 @@ Eigenbasis cachedShapeSpectrum(const std::string& bytes, const std::string& path
 Eigen::MatrixXd pointDescriptor(const Eigenbasis& basis, const RetrievalOptions& options,
                                 const Cancellation& cancel = {});
 
+// Magnitudes a shape keeps for the geodesic channel (a vector uses up to pyramid.geodesic).
+constexpr int kGeodesicTerms = 100;
+
+// The geodesic channel's magnitudes of a prepared mesh (geodesicSpectrum on a copy with at
+// most options.geodesic_faces faces); empty when geodesic_faces is 0.
+Eigen::VectorXd shapeGeodesicSpectrum(const Mesh& mesh, const RetrievalOptions& options);
+
+// shapeGeodesicSpectrum of a mesh file's bytes, from the cache when there (`path` as in
+// cachedShapeSpectrum).
+Eigen::VectorXd cachedGeodesicSpectrum(const std::string& bytes, const std::string& path,
+                                       const RetrievalOptions& options, const SpectrumCache& cache);
+
 // A shape's features from its eigenbasis: the point descriptor, φ_2, the masses and the
-// eigenvalues (the eigenvectors too when keep_vectors).
+// eigenvalues (the eigenvectors too when keep_vectors); not the geodesic magnitudes, which
+// need the mesh.
 ShapeFeatures computeShapeFeatures(const Eigenbasis& basis, const RetrievalOptions& options,
                                    bool keep_vectors = false, const Cancellation& cancel = {});
 
@@ -114,7 +130,7 @@ ShapeExtraction extractShape(const std::string& bytes, const std::string& format
 
 // The vector of a shape's features under a vocabulary: the pyramid (fusedPyramid), then the
 // spectrum channel's entries when pyramid.spectrum > 0 (weighted by the vocabulary's
-// spectrum_weight).
+// spectrum_weight) and the geodesic channel's when pyramid.geodesic > 0 (geodesic_weight).
 Eigen::VectorXd shapePyramid(const ShapeFeatures& features, const Vocabulary& vocabulary,
                              Coding coding, const PyramidOptions& pyramid, bool area_weighted);
 

@@ -15,6 +15,8 @@ std::string describeOptions(const RetrievalOptions& o) {
   s << "faces=" << o.prepare.target_faces << " k=" << o.eigen.k << " k_fraction=" << o.k_fraction;
   // Absent when 0, so that the descriptions stored before the rule existed still match.
   if (o.edges_per_wavelength > 0) s << " edges_per_wavelength=" << o.edges_per_wavelength;
+  // Absent when 0 too: features stored before the channel existed have none.
+  if (o.geodesic_faces > 0) s << " geodesic_faces=" << o.geodesic_faces;
   s << " mass=" << massTypeName(o.eigen.mass) << " descriptor=" << descriptorChannelsName(o);
   const std::vector<DescriptorOptions> channels = channelOptions(o);
   auto uses = [&](DescriptorType t) {
@@ -36,6 +38,8 @@ std::string describeOptions(const RetrievalOptions& o) {
     << " levels=" << o.pyramid.levels << " combine=" << combineName(o.pyramid.combine)
     << " distance=" << histogramDistanceName(o.pyramid.distance)
     << " area_weighted=" << o.area_weighted << " spectrum=" << o.pyramid.spectrum;
+  if (o.pyramid.geodesic > 0) s << " geodesic=" << o.pyramid.geodesic;
+  if (o.pyramid.global_weight != 1) s << " global_weight=" << o.pyramid.global_weight;
   return s.str();
 }
 
@@ -60,6 +64,7 @@ RetrievalOptions withFeatureOptions(const RetrievalOptions& base, const std::str
   };
   RetrievalOptions o = base;
   o.edges_per_wavelength = 0;  // absent when off
+  o.geodesic_faces = 0;        // absent when off
   std::istringstream in(description);
   std::string item;
   while (in >> item) {
@@ -88,6 +93,8 @@ RetrievalOptions withFeatureOptions(const RetrievalOptions& base, const std::str
         o.k_fraction = real();
       else if (key == "edges_per_wavelength")
         o.edges_per_wavelength = real();
+      else if (key == "geodesic_faces")
+        o.geodesic_faces = integer();
       else if (key == "mass")
         o.eigen.mass = parseMassType(value);
       else if (key == "descriptor")
@@ -111,7 +118,9 @@ RetrievalOptions withFeatureOptions(const RetrievalOptions& base, const std::str
   // The command lines' bounds (evaluate --k, --R, --k-fraction, --edges-per-wavelength).
   if (o.prepare.target_faces < 0 || o.eigen.k < 2 || o.eigen.k > 100000 || !(o.k_fraction >= 0) ||
       o.k_fraction > 1 || !(o.edges_per_wavelength >= 0) || o.edges_per_wavelength > 100 ||
-      o.descriptor.sgws.resolution < 1 || o.descriptor.sgws.resolution > 12)
+      o.geodesic_faces < 0 || (o.geodesic_faces > 0 && o.geodesic_faces < 4) ||
+      o.geodesic_faces > 100000 || o.descriptor.sgws.resolution < 1 ||
+      o.descriptor.sgws.resolution > 12)
     throw refuse("a value is out of bounds");
   if (describeFeatureOptions(o) != description)
     throw refuse("it reads back as '" + describeFeatureOptions(o) + "'");

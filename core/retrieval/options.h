@@ -55,6 +55,10 @@ struct RetrievalOptions {
   // the product that bounds a linear element's relative eigenvalue error. It varies k
   // between meshes of one vertex count and measured no better (docs/design.md).
   double edges_per_wavelength = 0;
+  // The geodesic channel's features: the magnitudes of the geodesic distance kernel's
+  // eigenvalues (descriptors/geodesic_spectrum.h), computed on a copy of each mesh simplified to
+  // at most this many faces; 0 = none. Which of them a vector uses is pyramid.geodesic.
+  int geodesic_faces = 1000;
   RetrievalOptions() {
     descriptor.sgws.resolution = 3;
     vocabulary.size = 256;
@@ -62,6 +66,8 @@ struct RetrievalOptions {
     pyramid.combine = Combine::kSum;
     pyramid.distance = HistogramDistance::kChi2;
     pyramid.spectrum = 80;  // the spectrum channel over up to 80 eigenvalues (docs/design.md)
+    pyramid.geodesic = 80;  // the geodesic channel over the kernel's 80 largest (docs/design.md)
+    pyramid.global_weight = 0.7;  // each global channel at 0.7 of a descriptor channel
   }
 };
 

@@ -16,6 +16,7 @@ namespace shape {
 namespace {
 
 constexpr char kMagic[8] = {'S', 'H', 'P', 'E', 'I', 'G', '0', '1'};
+constexpr char kVectorMagic[8] = {'S', 'H', 'P', 'V', 'E', 'C', '0', '1'};
 
 }  // namespace
 
@@ -97,6 +98,45 @@ void SpectrumCache::store(const std::string& key, const Eigenbasis& b) const {
     o.write(reinterpret_cast<const char*>(b.mass.data()), 8 * n);
     o.write(reinterpret_cast<const char*>(b.vectors.data()), 8 * n * k);
     o.write(reinterpret_cast<const char*>(stats), sizeof stats);
+    if (!o) {
+      o.close();
+      fs::remove(tmp, ec);
+      return;
+    }
+  }
+  fs::rename(tmp, final_path, ec);
+  if (ec) fs::remove(tmp, ec);
+}
+
+std::optional<Eigen::VectorXd> SpectrumCache::loadVector(const std::string& key) const {
+  if (dir_.empty()) return std::nullopt;
+  std::ifstream in(fs::path(dir_) / (key + ".vec"), std::ios::binary);
+  if (!in) return std::nullopt;
+  char magic[8];
+  int64_t n = 0;
+  if (!in.read(magic, 8) || std::string(magic, 8) != std::string(kVectorMagic, 8))
+    return std::nullopt;
+  if (!in.read(reinterpret_cast<char*>(&n), 8) || n < 0 || n > 100000000) return std::nullopt;
+  Eigen::VectorXd v(n);
+  in.read(reinterpret_cast<char*>(v.data()), 8 * n);
+  if (!in || in.peek() != EOF || !v.allFinite()) return std::nullopt;
+  return v;
+}
+
+void SpectrumCache::storeVector(const std::string& key, const Eigen::VectorXd& v) const {
+  if (dir_.empty()) return;
+  std::error_code ec;
+  fs::create_directories(dir_, ec);
+  std::random_device rd;
+  const fs::path final_path = fs::path(dir_) / (key + ".vec");
+  const fs::path tmp = fs::path(dir_) / (key + ".tmp" + std::to_string(rd()));
+  {
+    std::ofstream o(tmp, std::ios::binary);
+    if (!o) return;
+    const int64_t n = v.size();
+    o.write(kVectorMagic, 8);
+    o.write(reinterpret_cast<const char*>(&n), 8);
+    o.write(reinterpret_cast<const char*>(v.data()), 8 * n);
     if (!o) {
       o.close();
       fs::remove(tmp, ec);

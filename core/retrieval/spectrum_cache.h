@@ -32,6 +32,10 @@ class SpectrumCache {
   // optimisation, never a reason to fail an evaluation.
   void store(const std::string& key, const Eigenbasis& basis) const;
 
+  // The same for a plain vector of doubles (a geodesic spectrum), in files of their own.
+  std::optional<Eigen::VectorXd> loadVector(const std::string& key) const;
+  void storeVector(const std::string& key, const Eigen::VectorXd& values) const;
+
   const std::string& dir() const { return dir_; }
 
  private:

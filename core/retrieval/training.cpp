@@ -7,7 +7,14 @@
 namespace shape {
 
 TrainingShape trainingShape(const ShapeFeatures& f, std::string content_hash) {
-  return {&f.descriptor, &f.phi2, &f.mass, &f.eigenvalues, std::move(content_hash)};
+  TrainingShape t;
+  t.descriptor = &f.descriptor;
+  t.phi2 = &f.phi2;
+  t.mass = &f.mass;
+  t.eigenvalues = &f.eigenvalues;
+  t.geodesic = &f.geodesic;
+  t.content_hash = std::move(content_hash);
+  return t;
 }
 
 Vocabulary trainInHashOrder(const std::vector<TrainingShape>& shapes,
@@ -25,7 +32,8 @@ Vocabulary trainInHashOrder(const std::vector<TrainingShape>& shapes,
   inputs.reserve(order.size());
   for (size_t i : order)
     inputs.push_back({shapes[i].descriptor, shapes[i].phi2,
-                      options.area_weighted ? shapes[i].mass : nullptr, shapes[i].eigenvalues});
+                      options.area_weighted ? shapes[i].mass : nullptr, shapes[i].eigenvalues,
+                      shapes[i].geodesic});
   calibrateChannelWeights(v, inputs, options.coding, options.pyramid, cancel);
   return v;
 }

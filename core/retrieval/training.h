@@ -18,6 +18,7 @@ struct TrainingShape {
   const Eigen::VectorXd* mass = nullptr;         // used when options.area_weighted
   const Eigen::VectorXd* eigenvalues = nullptr;  // used by the spectrum channel
   std::string content_hash;
+  const Eigen::VectorXd* geodesic = nullptr;  // used by the geodesic channel
 };
 
 // The TrainingShape of stored or computed features.

@@ -95,6 +95,12 @@ ALTER TABLE vocabularies ADD COLUMN spectrum_weight REAL NOT NULL DEFAULT 1;
     R"sql(
 ALTER TABLE histograms ADD COLUMN neighbours BLOB;
 )sql",
+    // 5 -> 6: the geodesic channel (NULL magnitudes and 0 terms: none, as before it).
+    R"sql(
+ALTER TABLE spectra ADD COLUMN geodesic BLOB;
+ALTER TABLE vocabularies ADD COLUMN geodesic INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE vocabularies ADD COLUMN geodesic_weight REAL NOT NULL DEFAULT 1;
+)sql",
 };
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == Store::kSchemaVersion);
 
@@ -429,7 +435,7 @@ int64_t Store::insertShape(const ShapeRecord& shape, const std::string& mesh_byt
     const int64_t id = sqlite3_last_insert_rowid(impl_->db);
     Statement sp(impl_->db,
                  "INSERT INTO spectra(shape_id, k, n, eigenvalues, phi2, mass, vectors, "
-                 "max_residual) VALUES(?,?,?,?,?,?,?,?)");
+                 "max_residual, geodesic) VALUES(?,?,?,?,?,?,?,?,?)");
     sp.bind(1, id)
         .bind(2, static_cast<int>(f.eigenvalues.size()))
         .bind(3, static_cast<int>(f.phi2.size()))
@@ -440,7 +446,12 @@ int64_t Store::insertShape(const ShapeRecord& shape, const std::string& mesh_byt
       sp.blob(7, toBlob(f.vectors.data(), f.vectors.size()));
     else
       sp.null(7);
-    sp.bind(8, f.max_residual).run();
+    sp.bind(8, f.max_residual);
+    if (f.geodesic.size())
+      sp.blob(9, toBlob(f.geodesic.data(), f.geodesic.size()));
+    else
+      sp.null(9);
+    sp.run();
     Statement de(impl_->db, "INSERT INTO descriptors(shape_id, rows, cols, data) VALUES(?,?,?,?)");
     de.bind(1, id)
         .bind(2, static_cast<int>(f.descriptor.rows()))
@@ -537,10 +548,12 @@ int64_t Store::countLabelled() {
 std::vector<std::pair<int64_t, ShapeFeatures>> Store::loadFeatures(
     const std::vector<int64_t>& only) {
   std::lock_guard<std::mutex> lock(impl_->mutex);
-  Statement st(impl_->db,
-               "SELECT s.id, p.eigenvalues, p.phi2, p.mass, p.max_residual, d.rows, d.cols, d.data "
-               "FROM shapes s JOIN spectra p ON p.shape_id = s.id JOIN descriptors d ON "
-               "d.shape_id = s.id ORDER BY s.id");
+  Statement st(
+      impl_->db,
+      "SELECT s.id, p.eigenvalues, p.phi2, p.mass, p.max_residual, d.rows, d.cols, d.data, "
+      "p.geodesic "
+      "FROM shapes s JOIN spectra p ON p.shape_id = s.id JOIN descriptors d ON "
+      "d.shape_id = s.id ORDER BY s.id");
   std::vector<std::pair<int64_t, ShapeFeatures>> out;
   size_t next = 0;
   while (st.step()) {
@@ -556,6 +569,7 @@ std::vector<std::pair<int64_t, ShapeFeatures>> Store::loadFeatures(
     f.mass = st.vector(3);
     f.max_residual = st.f64(4);
     f.descriptor = st.matrix(7, st.i32(5), st.i32(6));
+    f.geodesic = st.vector(8);  // empty when NULL
     out.emplace_back(id, std::move(f));
   }
   return out;
@@ -582,8 +596,8 @@ int64_t Store::insertVocabulary(const VocabularyRecord& v,
                  "INSERT INTO vocabularies(created_at, size, dim, s, samples, inertia, restarts, "
                  "max_iterations, max_samples, seed, normalize_rows, descriptor, words, active, "
                  "coding, levels, combine, distance, area_weighted, options, channels, "
-                 "spectrum, spectrum_weight) "
-                 "VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,0,?,?,?,?,?,?,?,?,?)");
+                 "spectrum, spectrum_weight, geodesic, geodesic_weight) "
+                 "VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,0,?,?,?,?,?,?,?,?,?,?,?)");
     st.bind(1, nowUtc())
         .bind(2, w.size())
         .bind(3, w.dimension())
@@ -606,6 +620,8 @@ int64_t Store::insertVocabulary(const VocabularyRecord& v,
         .bind(20, channelsToString(w.channels))
         .bind(21, v.pyramid.spectrum)
         .bind(22, w.spectrum_weight)
+        .bind(23, v.pyramid.geodesic)
+        .bind(24, w.geodesic_weight)
         .run();
     const int64_t id = sqlite3_last_insert_rowid(impl_->db);
     impl_->insertHistograms(id, histograms);
@@ -638,7 +654,7 @@ constexpr const char* kVocabularyColumns =
     "v.max_iterations, v.max_samples, v.seed, v.normalize_rows, v.descriptor, v.words, v.active, "
     "v.coding, v.levels, v.combine, v.distance, v.area_weighted, v.options, "
     "(SELECT COUNT(*) FROM histograms h WHERE h.vocabulary_id = v.id), v.channels, v.spectrum, "
-    "v.spectrum_weight";
+    "v.spectrum_weight, v.geodesic, v.geodesic_weight";
 
 VocabularyRecord readVocabulary(Statement& st) {
   VocabularyRecord r;
@@ -669,6 +685,8 @@ VocabularyRecord readVocabulary(Statement& st) {
   if (!w.channels.empty()) w.options.size = w.channels[0].words;
   r.pyramid.spectrum = st.i32(23);
   w.spectrum_weight = st.f64(24);
+  r.pyramid.geodesic = st.i32(25);
+  w.geodesic_weight = st.f64(26);
   return r;
 }
 }  // namespace

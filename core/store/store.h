@@ -2,7 +2,8 @@
 //
 // Tables (schema version kSchemaVersion, migrated forward on open):
 //   shapes        mesh bytes, content hash, name, label, metadata, what the reader repaired
-//   spectra       per shape: eigenvalues, φ_2, lumped mass (eigenvectors only on request)
+//   spectra       per shape: eigenvalues, φ_2, lumped mass (eigenvectors only on request) and
+//                 the geodesic channel's magnitudes (NULL without them)
 //   descriptors   per shape: the #V by d point signature the pipeline options describe
 //   vocabularies  versioned; words, s, descriptor channels and every option that made them;
 //                 at most one active
@@ -68,7 +69,7 @@ struct VocabularyRecord {
 
 class Store {
  public:
-  static constexpr int kSchemaVersion = 5;
+  static constexpr int kSchemaVersion = 6;
 
   // Opens or creates the database and migrates it to kSchemaVersion. Throws Error(kIo) when
   // it cannot be opened, is not a database, or has a newer schema than this build knows.

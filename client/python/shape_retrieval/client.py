@@ -268,7 +268,8 @@ class Client:
 
     def train(self, vocabulary_size: int = 0, coding: str = "", levels: Optional[int] = None,
               combine: str = "", distance: str = "", seed: int = 0, restarts: int = 0,
-              max_samples: int = 0, spectrum: Optional[int] = None) -> Vocabulary:
+              max_samples: int = 0, spectrum: Optional[int] = None,
+              geodesic: Optional[int] = None) -> Vocabulary:
         """Train a vocabulary on the stored shapes and make it active (0 / "" / None: the
         server's default, see ``stats().defaults``).
 
@@ -282,6 +283,7 @@ class Client:
             restarts: k-means restarts, 1..100.
             max_samples: descriptors sampled for training.
             spectrum: spectrum channel terms 0..1000 (0 = none).
+            geodesic: geodesic channel terms 0..100 (0 = none).
 
         An empty collection: FailedPreconditionError.
         """
@@ -292,6 +294,8 @@ class Client:
             request.levels = levels
         if spectrum is not None:
             request.spectrum = spectrum
+        if geodesic is not None:
+            request.geodesic = geodesic
         reply = self._call(self._stub.TrainVocabulary, request, factor=20)
         return Vocabulary.from_proto(reply.vocabulary, dict(reply.seconds))
 

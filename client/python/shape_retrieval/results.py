@@ -172,6 +172,8 @@ class Vocabulary:
     seconds: Dict[str, float] = field(default_factory=dict)
     spectrum: int = 0  # spectrum channel terms (0: none)
     spectrum_weight: float = 1.0
+    geodesic: int = 0  # geodesic channel terms (0: none)
+    geodesic_weight: float = 1.0
 
     @classmethod
     def from_proto(cls, v: Any, seconds: Optional[Dict[str, float]] = None) -> "Vocabulary":
@@ -180,7 +182,8 @@ class Vocabulary:
                    v.created_at, v.active, v.histograms,
                    tuple(VocabularyChannel(c.words, c.dimension, c.s, c.weight)
                          for c in v.channels),
-                   dict(seconds or {}), v.spectrum, v.spectrum_weight)
+                   dict(seconds or {}), v.spectrum, v.spectrum_weight, v.geodesic,
+                   v.geodesic_weight)
 
 
 @dataclass(frozen=True)
