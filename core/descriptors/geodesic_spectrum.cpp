@@ -97,8 +97,7 @@ Eigen::VectorXd geodesicSpectrum(const Mesh& mesh, const GeodesicSpectrumOptions
     if (!std::isfinite(G.data()[i])) G.data()[i] = far;
   const Eigen::VectorXd root = mass.cwiseMax(0).cwiseSqrt();
   // Dijkstra is symmetric up to the order of its sums; the kernel is made exactly so.
-  const Eigen::MatrixXd K =
-      root.asDiagonal() * (0.5 * (G + G.transpose())) * root.asDiagonal();
+  const Eigen::MatrixXd K = root.asDiagonal() * (0.5 * (G + G.transpose())) * root.asDiagonal();
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver(K, Eigen::EigenvaluesOnly);
   Eigen::VectorXd magnitude = solver.eigenvalues().cwiseAbs();
   std::sort(magnitude.data(), magnitude.data() + magnitude.size(), std::greater<>());

@@ -14,8 +14,8 @@
 namespace shape {
 
 struct GeodesicSpectrumOptions {
-  int terms = 100;        // magnitudes returned, largest first (fewer on smaller meshes)
-  int max_faces = 1000;   // the kernel is built on a copy simplified to at most this many faces
+  int terms = 100;       // magnitudes returned, largest first (fewer on smaller meshes)
+  int max_faces = 1000;  // the kernel is built on a copy simplified to at most this many faces
 };
 
 // For a unit-area mesh: the mesh is simplified to at most max_faces faces by quadric
