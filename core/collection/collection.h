@@ -92,7 +92,7 @@ struct QueryMatch {
   std::string name, label;
   double distance = 0;
   std::vector<double> level_distances;
-  double spectrum_distance = 0;  // the spectrum channel's part (0 without one)
+  double spectrum_distance = 0;  // the global channels' part (spectrum and geodesic)
 };
 
 struct QueryResult {

@@ -202,6 +202,9 @@ def test_query_by_id(client: Client, collection: Collection) -> None:
     assert all(len(m.level_distances) >= 1 for m in matches)
     assert any(m.spectrum_distance > 0 for m in matches)  # the default spectrum channel
     assert stats.active.spectrum > 0 and stats.active.spectrum_weight > 0
+    # The geodesic channel, calibrated apart from the spectrum channel.
+    assert stats.active.geodesic == 80 and stats.active.geodesic_weight > 0
+    assert stats.active.geodesic_weight != stats.active.spectrum_weight
     exact = client.query(np.int64(collection.ids["torus1.off"]), k=3, exact=True)
     assert [m.id for m in exact] == [m.id for m in matches]
 

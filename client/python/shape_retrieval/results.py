@@ -55,7 +55,7 @@ class IngestResult:
 @dataclass(frozen=True)
 class Match:
     """One ranked stored shape: the combined distance, the per-level ones (B_0 .. B_L) and
-    the spectrum channel's part (0 without one)."""
+    the global channels' part (spectrum and geodesic; 0 without them)."""
 
     id: int
     name: str
