@@ -955,6 +955,17 @@ TEST(SpectrumCache, RoundTripsAndIgnoresCorruptEntries) {
   EXPECT_NE(SpectrumCache::key("bytes", PrepareOptions{}, eo, "edges_per_wavelength=5"), key);
   test::writeText(dir.file(key + ".eig"), "SHPEIG01garbage");
   EXPECT_FALSE(cache.load(key).has_value());
+  // Plain vectors (the geodesic channel's magnitudes) under the same key do not collide.
+  EXPECT_FALSE(cache.loadVector(key).has_value());
+  const Eigen::VectorXd g = Eigen::VectorXd::LinSpaced(100, 1.0, 0.01);
+  cache.storeVector(key, g);
+  ASSERT_TRUE(cache.loadVector(key).has_value());
+  EXPECT_EQ(*cache.loadVector(key), g);
+  cache.storeVector(key, Eigen::VectorXd());  // none (a mesh too small): stored as none
+  ASSERT_TRUE(cache.loadVector(key).has_value());
+  EXPECT_EQ(cache.loadVector(key)->size(), 0);
+  test::writeText(dir.file(key + ".vec"), "SHPVEC01\x05");
+  EXPECT_FALSE(cache.loadVector(key).has_value());
 }
 
 // A query mesh is simplified to the collection's median face count when it has more than

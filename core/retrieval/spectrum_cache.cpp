@@ -18,6 +18,30 @@ namespace {
 constexpr char kMagic[8] = {'S', 'H', 'P', 'E', 'I', 'G', '0', '1'};
 constexpr char kVectorMagic[8] = {'S', 'H', 'P', 'V', 'E', 'C', '0', '1'};
 
+// Writes `name` in `dir` through a temporary file renamed over it; any failure leaves nothing
+// (a cache is an optimisation, never a reason to fail).
+template <typename Write>
+void writeAtomically(const std::string& dir, const std::string& name, Write write) {
+  if (dir.empty()) return;
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  std::random_device rd;
+  const fs::path final_path = fs::path(dir) / name;
+  const fs::path tmp = fs::path(dir) / (name + ".tmp" + std::to_string(rd()));
+  {
+    std::ofstream o(tmp, std::ios::binary);
+    if (!o) return;
+    write(o);
+    if (!o) {
+      o.close();
+      fs::remove(tmp, ec);
+      return;
+    }
+  }
+  fs::rename(tmp, final_path, ec);
+  if (ec) fs::remove(tmp, ec);
+}
+
 }  // namespace
 
 SpectrumCache::SpectrumCache(std::string dir) : dir_(std::move(dir)) {}
@@ -80,15 +104,7 @@ std::optional<Eigenbasis> SpectrumCache::load(const std::string& key) const {
 }
 
 void SpectrumCache::store(const std::string& key, const Eigenbasis& b) const {
-  if (dir_.empty()) return;
-  std::error_code ec;
-  fs::create_directories(dir_, ec);
-  std::random_device rd;
-  const fs::path final_path = fs::path(dir_) / (key + ".eig");
-  const fs::path tmp = fs::path(dir_) / (key + ".tmp" + std::to_string(rd()));
-  {
-    std::ofstream o(tmp, std::ios::binary);
-    if (!o) return;
+  writeAtomically(dir_, key + ".eig", [&](std::ofstream& o) {
     const int64_t n = b.vectors.rows(), k = b.vectors.cols();
     const double stats[3] = {b.max_residual, b.relative_residual, b.orthonormality_error};
     o.write(kMagic, 8);
@@ -98,14 +114,7 @@ void SpectrumCache::store(const std::string& key, const Eigenbasis& b) const {
     o.write(reinterpret_cast<const char*>(b.mass.data()), 8 * n);
     o.write(reinterpret_cast<const char*>(b.vectors.data()), 8 * n * k);
     o.write(reinterpret_cast<const char*>(stats), sizeof stats);
-    if (!o) {
-      o.close();
-      fs::remove(tmp, ec);
-      return;
-    }
-  }
-  fs::rename(tmp, final_path, ec);
-  if (ec) fs::remove(tmp, ec);
+  });
 }
 
 std::optional<Eigen::VectorXd> SpectrumCache::loadVector(const std::string& key) const {
@@ -124,27 +133,12 @@ std::optional<Eigen::VectorXd> SpectrumCache::loadVector(const std::string& key)
 }
 
 void SpectrumCache::storeVector(const std::string& key, const Eigen::VectorXd& v) const {
-  if (dir_.empty()) return;
-  std::error_code ec;
-  fs::create_directories(dir_, ec);
-  std::random_device rd;
-  const fs::path final_path = fs::path(dir_) / (key + ".vec");
-  const fs::path tmp = fs::path(dir_) / (key + ".tmp" + std::to_string(rd()));
-  {
-    std::ofstream o(tmp, std::ios::binary);
-    if (!o) return;
+  writeAtomically(dir_, key + ".vec", [&](std::ofstream& o) {
     const int64_t n = v.size();
     o.write(kVectorMagic, 8);
     o.write(reinterpret_cast<const char*>(&n), 8);
     o.write(reinterpret_cast<const char*>(v.data()), 8 * n);
-    if (!o) {
-      o.close();
-      fs::remove(tmp, ec);
-      return;
-    }
-  }
-  fs::rename(tmp, final_path, ec);
-  if (ec) fs::remove(tmp, ec);
+  });
 }
 
 }  // namespace shape
