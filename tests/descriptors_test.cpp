@@ -160,6 +160,17 @@ TEST(GeodesicSpectrum, InvariantToRigidMotionScaleAndVertexOrderNotToShape) {
     return d;
   };
   EXPECT_LT(logDistance(s, t), 0.2 * logDistance(s, u));
+  // Many pieces that decimation must keep: no terms, and no kernel of their size.
+  Mesh pieces;
+  const Mesh ico = icosphere(0);  // 12 vertices, 20 faces each
+  pieces.V.resize(12 * 400, 3);
+  pieces.F.resize(20 * 400, 3);
+  for (int p = 0; p < 400; ++p) {  // each at least a tetrahedron: 1,600 vertices
+    pieces.V.middleRows(12 * p, 12) = ico.V.rowwise() + Eigen::RowVector3d(3.0 * p, 0, 0);
+    pieces.F.middleRows(20 * p, 20) = ico.F.array() + 12 * p;
+  }
+  o.max_faces = 1000;
+  EXPECT_EQ(geodesicSpectrum(prepareMesh(pieces).mesh, o).size(), 0);
   EXPECT_THROW(geodesicSpectrum(base, {0, 1000}), Error);
   EXPECT_THROW(geodesicSpectrum(base, {10, 3}), Error);
 }

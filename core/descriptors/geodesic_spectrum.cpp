@@ -83,6 +83,9 @@ Eigen::VectorXd geodesicSpectrum(const Mesh& mesh, const GeodesicSpectrumOptions
   Mesh coarse = mesh.numFaces() > options.max_faces
                     ? repairMesh(decimateMesh(mesh, options.max_faces))
                     : mesh;
+  // A mesh whose pieces or handles stop the simplification early would make the #V² kernel
+  // too large to build: it gets no terms.
+  if (coarse.numVertices() > std::max(options.max_faces, 64)) return {};
   normalizeArea(coarse);
   const int n = coarse.numVertices();
   const Eigen::VectorXd mass = lumpedMass(coarse, MassType::kBarycentric);

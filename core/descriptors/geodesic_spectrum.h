@@ -26,8 +26,10 @@ struct GeodesicSpectrumOptions {
 // integral operator f ↦ ∫ g(·, y) f(y) dA(y), so its eigenvalues depend on the surface, not on
 // the vertex count. Returns the min(terms, #V) largest magnitudes |μ_i| of K, descending, each
 // at least 1e-12 of the largest. Vertices on different connected pieces are put at the
-// largest distance within a piece. Deterministic; O(#V² log #V) for the distances and
-// O(#V³) for the eigenvalues of at most about max_faces / 2 vertices. Throws
+// largest distance within a piece. A copy still above max(max_faces, 64) vertices (a mesh of
+// many pieces or handles, which decimation keeps) gets no magnitudes (an empty vector), so the
+// kernel never exceeds that size. Deterministic; O(#V² log #V) for the distances and O(#V³)
+// for the eigenvalues of at most about max_faces / 2 vertices in a closed piece. Throws
 // Error(kInvalidArgument) when terms < 1 or max_faces < 4, and what decimateMesh throws.
 Eigen::VectorXd geodesicSpectrum(const Mesh& mesh, const GeodesicSpectrumOptions& options = {});
 
