@@ -217,15 +217,23 @@ void addSynthetic(const std::string& db, int count, unsigned seed, const std::st
       shape::pyramidLength(active.vocabulary.size(), active.pyramid.levels);
   for (const auto& r : real)
     if (r.second.size() < histogram_length) throw std::runtime_error("short stored pyramid");
-  // The spectrum channel's entries after the partitions (a count, then the terms): each
-  // term's spread over the real shapes, the scale of its noise below.
-  const Eigen::Index terms = real.front().second.size() - histogram_length - 1;
-  Eigen::VectorXd spread = Eigen::VectorXd::Zero(std::max<Eigen::Index>(terms, 0));
-  if (terms > 0) {
-    Eigen::VectorXd mean = Eigen::VectorXd::Zero(terms);
-    for (const auto& r : real) mean += r.second.tail(terms);
+  // The global channels' blocks after the partitions (the spectrum channel's, then the
+  // geodesic channel's; each a count, then its terms): each term's spread over the real shapes,
+  // the scale of its noise below.
+  std::vector<std::pair<Eigen::Index, Eigen::Index>> blocks;  // (start of the count, terms)
+  Eigen::Index at = histogram_length;
+  for (int terms : {active.pyramid.spectrum, active.pyramid.geodesic})
+    if (terms > 0) {
+      blocks.emplace_back(at, terms);
+      at += terms + 1;
+    }
+  if (real.front().second.size() != at) throw std::runtime_error("unexpected pyramid layout");
+  Eigen::VectorXd spread = Eigen::VectorXd::Zero(at);
+  {
+    Eigen::VectorXd mean = Eigen::VectorXd::Zero(at);
+    for (const auto& r : real) mean += r.second;
     mean /= static_cast<double>(real.size());
-    for (const auto& r : real) spread += (r.second.tail(terms) - mean).cwiseAbs2();
+    for (const auto& r : real) spread += (r.second - mean).cwiseAbs2();
     spread = (spread / static_cast<double>(real.size())).cwiseSqrt();
   }
   std::mt19937 rng(seed);
@@ -239,17 +247,17 @@ void addSynthetic(const std::string& db, int count, unsigned seed, const std::st
       const Eigen::VectorXd& a = real[pick(rng)].second;
       const Eigen::VectorXd& a2 = real[pick(rng)].second;
       const Eigen::VectorXd m = (1 - t) * a + t * a2;
-      // The partitions are mixed and noised multiplicatively; the spectrum terms are mixed
-      // over the terms both parents have, each noised by a tenth of its spread over the real
-      // shapes (the terms past the count stay zero).
+      // The partitions are mixed and noised multiplicatively; each global channel's terms are
+      // mixed over the terms both parents have, each noised by a tenth of its spread over the
+      // real shapes (the terms past the count stay zero).
       Eigen::VectorXd v = Eigen::VectorXd::Zero(a.size());
       for (int j = 0; j < histogram_length; ++j) v[j] = std::max(0.0, m[j] * (1 + noise(rng)));
-      if (terms > 0) {
-        const Eigen::Index count = static_cast<Eigen::Index>(std::clamp(
-            std::min(a[histogram_length], a2[histogram_length]), 0.0, static_cast<double>(terms)));
-        v[histogram_length] = static_cast<double>(count);
-        for (Eigen::Index i = 0; i < count; ++i)
-          v[histogram_length + 1 + i] = m[histogram_length + 1 + i] + spread[i] * noise(rng);
+      for (const auto& [start, terms] : blocks) {
+        const Eigen::Index count = static_cast<Eigen::Index>(
+            std::clamp(std::min(a[start], a2[start]), 0.0, static_cast<double>(terms)));
+        v[start] = static_cast<double>(count);
+        for (Eigen::Index i = 1; i <= count; ++i)
+          v[start + i] = m[start + i] + spread[start + i] * noise(rng);
       }
       // Every histogram (a partition's words of one descriptor channel) keeps the
       // mixture's mass, so normalisation and channel weights stay those of real shapes.
