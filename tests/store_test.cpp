@@ -354,6 +354,28 @@ TEST(SpectrumProbe, NearestByTheFirstTermsAcrossPutsReplacementsAndErasures) {
   EXPECT_TRUE(probe.nearest(q, 0, 0).empty());
 }
 
+// With both global channels the probe's distance is the sum of the two channels' L1 distances
+// over their first 16 terms each: a shape close by both beats one exact by one channel alone.
+TEST(SpectrumProbe, TwoChannelsAddTheirDistances) {
+  const Eigen::Index first = 6, second = first + 21;  // each block: a count and 20 slots
+  auto vector = [&](double a, double b) {
+    Eigen::VectorXd v = Eigen::VectorXd::Zero(second + 21);
+    v[first] = v[second] = 20;
+    v.segment(first + 1, 20).setConstant(a);
+    v.segment(second + 1, 20).setConstant(b);
+    return v;
+  };
+  SpectrumProbe both({first, second}), one(first);
+  const std::vector<std::pair<double, double>> shapes = {{1.0, 3.0}, {1.5, 1.0}, {2.0, 1.0}};
+  for (size_t i = 0; i < shapes.size(); ++i) {
+    both.put(static_cast<int64_t>(i + 1), vector(shapes[i].first, shapes[i].second));
+    one.put(static_cast<int64_t>(i + 1), vector(shapes[i].first, shapes[i].second));
+  }
+  const Eigen::VectorXd q = vector(1.0, 1.0);  // distances 0 + 32, 8 + 0, 16 + 0
+  EXPECT_EQ(both.nearest(q, 3, 0), (std::vector<int64_t>{2, 3, 1}));
+  EXPECT_EQ(one.nearest(q, 3, 0), (std::vector<int64_t>{1, 2, 3}));
+}
+
 // A file written as parts holds the parts joined, replacing what was there; a hash continued
 // over the parts is the hash of the joined bytes (the index file's checksum relies on both).
 TEST(File, PartsAreWrittenJoinedAndTheirHashContinues) {

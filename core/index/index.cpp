@@ -5,6 +5,7 @@
 #include <cmath>
 #include <map>
 
+#include "bof/spectrum_channel.h"
 #include "index/flann_index.h"
 #include "util/enum_names.h"
 #include "util/error.h"
@@ -28,7 +29,7 @@ IndexKind chooseIndexKind(int64_t n, const IndexOptions& options) {
 
 Eigen::VectorXf indexVector(const PyramidRef& pyramid, int words, const PyramidOptions& p,
                             bool flipped) {
-  // The partitions only: the spectrum channel (an L1 term) is left to the exact re-rank.
+  // The partitions only: the global channels (L1 terms) are left to the exact re-rank.
   const int length = pyramidLength(words, p.levels);
   Eigen::VectorXf out(length);
   const int L = p.levels;
@@ -50,8 +51,15 @@ Eigen::VectorXf indexVector(const PyramidRef& pyramid, int words, const PyramidO
 
 PyramidIndex::PyramidIndex(int words, const PyramidOptions& pyramid)
     : words_(words), pyramid_(pyramid), rows_(vectorLength(words, pyramid)) {
-  if (pyramid.spectrum > 0)
-    probe_ = std::make_unique<SpectrumProbe>(pyramidLength(words, pyramid.levels));
+  const Eigen::Index spectrum_at = pyramidLength(words, pyramid.levels);
+  const Eigen::Index geodesic_at = spectrum_at + spectrumLength(pyramid.spectrum);
+  if (pyramid.spectrum > 0 && pyramid.geodesic > 0)
+    probe_ = std::make_unique<SpectrumProbe>(
+        std::initializer_list<Eigen::Index>{spectrum_at, geodesic_at});
+  else if (pyramid.spectrum > 0)
+    probe_ = std::make_unique<SpectrumProbe>(spectrum_at);
+  else if (pyramid.geodesic > 0)
+    probe_ = std::make_unique<SpectrumProbe>(geodesic_at);
 }
 
 void PyramidIndex::keep(int64_t id, const PyramidRef& pyramid) {

@@ -8,14 +8,22 @@
 
 namespace shape {
 
+SpectrumProbe::SpectrumProbe(std::initializer_list<Eigen::Index> offsets) : offsets_(offsets) {
+  if (offsets_.size() > static_cast<size_t>(kChannels)) offsets_.resize(kChannels);
+}
+
 std::array<float, SpectrumProbe::kTerms> SpectrumProbe::terms(
     const Eigen::Ref<const Eigen::VectorXd>& v) const {
-  const Eigen::Index available = std::max<Eigen::Index>(0, v.size() - offset_ - 1);
-  const double count = v.size() > offset_ ? v[offset_] : 0.0;
-  const Eigen::Index n = std::min<Eigen::Index>(
-      {kTerms, available, count >= 0 ? static_cast<Eigen::Index>(count) : 0});
   std::array<float, kTerms> out{};
-  for (Eigen::Index i = 0; i < n; ++i) out[i] = static_cast<float>(v[offset_ + 1 + i]);
+  for (size_t c = 0; c < offsets_.size(); ++c) {
+    const Eigen::Index offset = offsets_[c];
+    const Eigen::Index available = std::max<Eigen::Index>(0, v.size() - offset - 1);
+    const double count = v.size() > offset ? v[offset] : 0.0;
+    const Eigen::Index n = std::min<Eigen::Index>(
+        {kTermsPerChannel, available, count >= 0 ? static_cast<Eigen::Index>(count) : 0});
+    for (Eigen::Index i = 0; i < n; ++i)
+      out[c * kTermsPerChannel + i] = static_cast<float>(v[offset + 1 + i]);
+  }
   return out;
 }
 

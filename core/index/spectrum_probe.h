@@ -1,12 +1,14 @@
-// The first terms of every shape's spectrum channel side by side, scanned in full to propose
-// the shapes nearest by that channel. An approximate index's trees hold the partitions only
-// (the channel is an L1 term in a χ² space), so without this a shape near the query by its
-// spectrum but not by its partitions never reaches the exact re-rank.
+// The first terms of every shape's global channels (the spectrum channel's, the geodesic
+// channel's) side by side, scanned in full to propose the shapes nearest by them. An
+// approximate index's trees hold the partitions only (the channels are L1 terms in a χ²
+// space), so without this a shape near the query by its global channels but not by its
+// partitions never reaches the exact re-rank.
 #pragma once
 
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <initializer_list>
 #include <unordered_map>
 #include <vector>
 
@@ -14,12 +16,17 @@ namespace shape {
 
 class SpectrumProbe {
  public:
-  // Terms kept per shape: the channel weighs term i by 1/i, so the first ones carry most of
-  // its distance (docs/design.md).
-  static constexpr int kTerms = 16;
+  // Terms kept per shape and channel: the spectrum channel weighs term i by 1/i, and the
+  // geodesic channel's magnitudes fall off fast, so the first ones carry most of each
+  // distance (docs/design.md).
+  static constexpr int kTermsPerChannel = 16;
+  static constexpr int kChannels = 2;
+  static constexpr int kTerms = kTermsPerChannel * kChannels;
 
-  // `offset`: where the channel (a count, then the terms) starts in a shape's vector.
-  explicit SpectrumProbe(Eigen::Index offset) : offset_(offset) {}
+  // `offsets`: where each channel (a count, then the terms) starts in a shape's vector (at
+  // most kChannels; the probe's distance is the sum of their L1 distances).
+  explicit SpectrumProbe(std::initializer_list<Eigen::Index> offsets);
+  explicit SpectrumProbe(Eigen::Index offset) : SpectrumProbe({offset}) {}
 
   // Adds a shape's terms, or replaces the ones it has; the terms past its count are 0.
   void put(int64_t id, const Eigen::Ref<const Eigen::VectorXd>& vector);
@@ -34,7 +41,7 @@ class SpectrumProbe {
  private:
   std::array<float, kTerms> terms(const Eigen::Ref<const Eigen::VectorXd>& vector) const;
 
-  Eigen::Index offset_;
+  std::vector<Eigen::Index> offsets_;
   // Term i of every slot's shape, slot by slot: the scan adds one term of all shapes at a
   // time, in a loop the compiler vectorises.
   std::array<std::vector<float>, kTerms> columns_;
