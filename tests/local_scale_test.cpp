@@ -301,7 +301,8 @@ TEST(Collection, AnApproximateSearchScoresThreeTimesTheDiffusionsPool) {
   options.index.kind = IndexKind::kKMeans;
   options.candidates = 1;
   options.pipeline.local_scale = 0;       // no neighbour-graph walk: only the search scores
-  options.pipeline.pyramid.spectrum = 0;  // no spectrum probe beside the tree
+  options.pipeline.pyramid.spectrum = 0;  // no global channels, so no probe beside the tree
+  options.pipeline.pyramid.geodesic = 0;
   options.pipeline.vocabulary.size = 8;
   options.pipeline.vocabulary.restarts = 1;
   options.pipeline.diffusion = DiffusionOptions{2, 0.7, 20};
