@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <limits>
 #include <random>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -291,10 +292,10 @@ TEST(Collection, LocalScalesAfterIngestsAndDeletesEqualAFreshComputation) {
 }
 
 // Above the exact-search threshold an approximate search scores max(candidates, 20 × (top_k
-// + 1), 3 × the diffusion's pool) shapes; a collection no larger than that is scored whole.
-// 50 tori with a pool of 20 (so 60 to score) are scored whole with diffusion, and through
+// + 1), 2 × the diffusion's pool) shapes; a collection no larger than that is scored whole.
+// 50 tori with a pool of 30 (so 60 to score) are scored whole with diffusion, and through
 // the tree (at most 40 proposed) without it.
-TEST(Collection, AnApproximateSearchScoresThreeTimesTheDiffusionsPool) {
+TEST(Collection, AnApproximateSearchScoresTwiceTheDiffusionsPool) {
   test::TempDir dir("scored");
   const std::string db = dir.file("a.db");
   CollectionOptions options;
@@ -305,7 +306,7 @@ TEST(Collection, AnApproximateSearchScoresThreeTimesTheDiffusionsPool) {
   options.pipeline.pyramid.geodesic = 0;
   options.pipeline.vocabulary.size = 8;
   options.pipeline.vocabulary.restarts = 1;
-  options.pipeline.diffusion = DiffusionOptions{2, 0.7, 20};
+  options.pipeline.diffusion = DiffusionOptions{2, 0.7, 30};
   constexpr int kShapes = 50;
   std::vector<int64_t> ids;
   {
@@ -322,6 +323,44 @@ TEST(Collection, AnApproximateSearchScoresThreeTimesTheDiffusionsPool) {
     EXPECT_GT(r.candidates, 0);
     EXPECT_LE(r.candidates, 40);
   }
+}
+
+// With local scaling, an approximate search also scores the stored nearest others of its
+// nearest max(k, diffusion pool) candidates (at most as many more as the tree proposed), so the
+// diffusion's graph is nearly the one an exact search builds. 300 tori, 80 proposed by the
+// tree and a wide diffusion (α 0.9): recall@3 at least 0.99 against exact ranking (walking
+// the k nearest only, 176 of 180), and most queries score shapes the tree did not propose.
+TEST(Collection, AnApproximateSearchWalksTheDiffusionPoolsNeighbours) {
+  test::TempDir dir("walked");
+  const std::string db = dir.file("a.db");
+  CollectionOptions options;
+  options.index.kind = IndexKind::kKMeans;
+  options.candidates = 1;
+  options.pipeline.local_scale = 4;
+  options.pipeline.pyramid.spectrum = 0;  // no probe: only the tree and the walk score
+  options.pipeline.pyramid.geodesic = 0;
+  options.pipeline.vocabulary.size = 8;
+  options.pipeline.vocabulary.restarts = 1;
+  options.pipeline.diffusion = DiffusionOptions{5, 0.9, 40};
+  constexpr int kShapes = 300, kSearched = 80;  // max(1, 20 × (3 + 1), 2 × 40)
+  std::vector<int64_t> ids;
+  Collection c(db, options);
+  for (int i = 0; i < kShapes; ++i)
+    ids.push_back(ingestTorus(c, i, 0.15 + 0.001 * i + 0.05 * (i % 3)));
+  c.train({});
+  int walked = 0, hits = 0, all = 0;
+  for (int q = 0; q < kShapes; q += 5) {
+    const QueryResult fast = c.queryById(ids[q], 3), exact = c.queryById(ids[q], 3, true);
+    EXPECT_EQ(exact.candidates, kShapes - 1);
+    EXPECT_LE(fast.candidates, 2 * kSearched) << "query " << q;
+    walked += fast.candidates > kSearched;
+    std::set<int64_t> got;
+    for (const QueryMatch& m : fast.matches) got.insert(m.id);
+    for (const QueryMatch& m : exact.matches) hits += static_cast<int>(got.count(m.id));
+    all += static_cast<int>(exact.matches.size());
+  }
+  EXPECT_GE(hits, all - all / 100);
+  EXPECT_GT(2 * walked, kShapes / 5);
 }
 
 }  // namespace

@@ -421,10 +421,11 @@ QueryResult Collection::rank(const PyramidRef& query, int64_t exclude, int top_k
   const DiffusionOptions& diffusion = options_.pipeline.diffusion;
   const int diffused = diffusion.neighbours > 0 ? diffusion.pool : 0;
   params.sorted = std::max({top_k, m, diffused});
-  // An approximate search scores at least three times the diffusion's pool: the diffusion
-  // reads the pool's whole graph, so a member the search misses moves answers well inside the
-  // top 10 (docs/design.md "Index"). Exact searches score every shape anyway.
-  params.pool = std::max({options_.candidates, 20 * (top_k + (exclude ? 1 : 0)), 3 * diffused});
+  // An approximate search scores at least twice the diffusion's pool, and with local scaling
+  // the pool's stored neighbours too (below): the diffusion reads the pool's whole graph, so a
+  // member the search misses moves answers well inside the top 10 (docs/design.md "Index").
+  // Exact searches score every shape anyway.
+  params.pool = std::max({options_.candidates, 20 * (top_k + (exclude ? 1 : 0)), 2 * diffused});
   params.exclude = exclude;
   params.exact = exact;
   std::vector<Candidate> scored = index_->search(query, params);
@@ -458,27 +459,29 @@ QueryResult Collection::rank(const PyramidRef& query, int64_t exclude, int top_k
     };
     if (static_cast<int64_t>(scored.size()) + (exclude ? 1 : 0) < index_->size()) {
       // An approximate search proposes by the plain distance, which misses shapes that their
-      // scales bring nearer. Best first on the collection's neighbour graph: the stored
-      // nearest others of the k nearest candidates by the scaled distance are scored too,
-      // until those k have all been expanded (at most 4 rounds).
+      // scales bring nearer, and the diffusion reads the whole graph of the nearest `pool`.
+      // Best first on the collection's neighbour graph: every stored nearest other (the whole
+      // list) of the nearest max(k, pool) candidates by the scaled distance is scored too,
+      // until those have all been walked (at most 4 rounds and params.pool more scores).
       std::unordered_set<int64_t> seen;
       for (const Candidate& c : scored) seen.insert(c.id);
       std::vector<char> expanded(scored.size(), 0);
       std::vector<size_t> order;
-      for (int round = 0; round < 4; ++round) {
+      const size_t walked = static_cast<size_t>(std::max(scales_.k(), diffused));
+      int budget = params.pool;
+      for (int round = 0; round < 4 && budget > 0; ++round) {
         order.resize(scored.size());
         for (size_t x = 0; x < order.size(); ++x) order[x] = x;
-        const size_t top = std::min(order.size(), static_cast<size_t>(scales_.k()));
+        const size_t top = std::min(order.size(), walked);
         std::partial_sort(order.begin(), order.begin() + static_cast<long>(top), order.end(),
                           nearer);
         bool grew = false;
-        for (size_t r = 0; r < top; ++r) {
+        for (size_t r = 0; r < top && budget > 0; ++r) {
           const size_t x = order[r];
           if (expanded[x]) continue;
           expanded[x] = 1;
-          const Neighbours& others = scales_.list(scored[x].id);
-          for (size_t e = 0; e < scales_.nearestCount(scored[x].id); ++e) {
-            const int64_t id = others[e].first;
+          for (const auto& [id, distance] : scales_.list(scored[x].id)) {
+            if (budget <= 0) break;
             if (id == exclude || !seen.insert(id).second) continue;
             const PyramidView* v = index_->pyramid(id);
             if (!v) continue;
@@ -488,6 +491,7 @@ QueryResult Collection::rank(const PyramidRef& query, int64_t exclude, int top_k
             d.push_back(locallyScaled(h.back(), s.back(), own, scale.back(), mean_scale));
             expanded.push_back(0);
             grew = true;
+            --budget;
           }
         }
         if (!grew) break;
