@@ -48,6 +48,8 @@ int runDescribe(const DescribeArgs& args, std::ostream& out, std::ostream& err) 
       j["faces"] = pm.mesh.numFaces();
       j["components"] = pm.repairs.components;
       j["original_area"] = pm.original_area;
+      j["faces_before_decimation"] = pm.faces_before_decimation;
+      j["faces_left_out"] = pm.faces_left_out;
       j["repairs"] = {{"duplicate_vertices", pm.repairs.duplicate_vertices},
                       {"unreferenced_vertices", pm.repairs.unreferenced_vertices},
                       {"degenerate_faces", pm.repairs.degenerate_faces},
@@ -73,6 +75,9 @@ int runDescribe(const DescribeArgs& args, std::ostream& out, std::ostream& err) 
         << pm.original_area << "\n";
     if (pm.faces_before_decimation != pm.mesh.numFaces())
       out << "  decimated from " << pm.faces_before_decimation << " faces\n";
+    if (pm.faces_left_out > 0)
+      out << "  left out of the decimation: " << pm.faces_left_out
+          << " faces on non-manifold edges or vertices\n";
     auto repairs = pm.repairs.describe();
     if (pm.read.polygons_triangulated)
       repairs.push_back("triangulated polygons: " + std::to_string(pm.read.polygons_triangulated));

@@ -287,6 +287,38 @@ TEST(MeshDecimate, TOSCAMeshesTo2000FacesStayClean) {
   }
 }
 
+// Faces past the second on an edge (a fin of 300 triangles on one edge of a sphere) cannot be
+// held by the halfedge mesh: they are left out and counted, silently (OpenMesh would print a
+// line for each, into a server's log), and what remains decimates cleanly.
+TEST(MeshDecimate, LeavesOutAndCountsFacesOnNonManifoldEdgesWithoutPrinting) {
+  const Mesh sphere = icosphere(4);  // 5,120 faces
+  Mesh finned = sphere;
+  constexpr int kFin = 300;
+  const int a = sphere.F(0, 0), b = sphere.F(0, 1);
+  finned.V.conservativeResize(sphere.numVertices() + kFin, 3);
+  finned.F.conservativeResize(sphere.numFaces() + kFin, 3);
+  for (int i = 0; i < kFin; ++i) {
+    const Eigen::RowVector3d mid = 0.5 * (sphere.V.row(a) + sphere.V.row(b));
+    const double t = 2 * M_PI * i / kFin;
+    finned.V.row(sphere.numVertices() + i) =
+        1.3 * mid + 0.1 * Eigen::RowVector3d(std::cos(t), std::sin(t), 0.5);
+    finned.F.row(sphere.numFaces() + i) << a, b, sphere.numVertices() + i;
+  }
+  testing::internal::CaptureStderr();
+  int left_out = -1;
+  const Mesh coarse = decimateMesh(finned, 1000, &left_out);
+  const std::string printed = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(printed, "");
+  EXPECT_EQ(left_out, kFin);
+  expectCleanDecimation(sphere, repairMesh(coarse), 1000, "finned sphere");
+  PrepareOptions o;
+  o.target_faces = 1000;
+  EXPECT_EQ(prepareMesh(finned, o).faces_left_out, kFin);
+  EXPECT_EQ(prepareMesh(sphere, o).faces_left_out, 0);
+  decimateMesh(sphere, 1000, &left_out);
+  EXPECT_EQ(left_out, 0);
+}
+
 TEST(MeshPrepare, DecimatesToTheTargetAndStaysClosed) {
   const Mesh s = icosphere(4);  // 5,120 faces
   PrepareOptions o;

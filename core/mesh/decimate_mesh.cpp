@@ -3,9 +3,11 @@
 
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+#include <OpenMesh/Core/System/omstream.hh>
 #include <OpenMesh/Tools/Decimater/DecimaterT.hh>
 #include <OpenMesh/Tools/Decimater/ModNormalFlippingT.hh>
 #include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
+#include <mutex>
 #include <vector>
 
 #include "util/error.h"
@@ -20,16 +22,24 @@ using TriMesh = OpenMesh::TriMesh_ArrayKernelT<DoubleTraits>;
 constexpr double kMaxNormalDeviationDegrees = 45;
 }  // namespace
 
-Mesh decimateMesh(const Mesh& mesh, int target_faces) {
+Mesh decimateMesh(const Mesh& mesh, int target_faces, int* left_out) {
   if (target_faces < 4)
     throw Error(ErrorCode::kInvalidArgument, "decimation target must be at least 4 faces");
+  if (left_out) *left_out = 0;
   if (mesh.numFaces() <= target_faces) return mesh;
+  // OpenMesh writes a line to its error stream for every face it cannot add: a client's mesh
+  // with many non-manifold edges would write thousands into the server's log. They are
+  // counted instead (the stream is off for the whole process; nothing else here uses it).
+  static std::once_flag quiet;
+  std::call_once(quiet, [] { omerr().disable(); });
   TriMesh tm;
   std::vector<TriMesh::VertexHandle> vh(mesh.numVertices());
   for (int v = 0; v < mesh.numVertices(); ++v)
     vh[v] = tm.add_vertex(TriMesh::Point(mesh.V(v, 0), mesh.V(v, 1), mesh.V(v, 2)));
+  int rejected = 0;
   for (int f = 0; f < mesh.numFaces(); ++f)
-    tm.add_face(vh[mesh.F(f, 0)], vh[mesh.F(f, 1)], vh[mesh.F(f, 2)]);
+    if (!tm.add_face(vh[mesh.F(f, 0)], vh[mesh.F(f, 1)], vh[mesh.F(f, 2)]).is_valid()) ++rejected;
+  if (left_out) *left_out = rejected;
 
   tm.request_face_normals();
   tm.update_face_normals();

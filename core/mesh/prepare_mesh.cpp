@@ -27,7 +27,7 @@ PreparedMesh prepareMesh(const Mesh& raw, const PrepareOptions& options) {
   out.mesh = repairMesh(raw, &out.repairs, &out.vertex_map);
   out.faces_before_decimation = out.mesh.numFaces();
   if (options.target_faces > 0 && out.mesh.numFaces() > options.target_faces) {
-    out.mesh = repairMesh(decimateMesh(out.mesh, options.target_faces));
+    out.mesh = repairMesh(decimateMesh(out.mesh, options.target_faces, &out.faces_left_out));
     out.vertex_map.clear();  // decimation moves vertices: no map to the input survives
     out.repairs.components = countComponents(out.mesh);
   }

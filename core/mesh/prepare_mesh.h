@@ -21,6 +21,7 @@ struct PreparedMesh {
   MeshRepairs repairs;       // what repairMesh did
   double original_area = 0;  // total area before normalisation
   int faces_before_decimation = 0;
+  int faces_left_out = 0;       // faces the decimation could not hold (non-manifold), left out
   std::vector<int> vertex_map;  // input vertex -> vertex of `mesh`, -1 if removed (no decimation)
 };
 
