@@ -50,7 +50,7 @@ function(shape_fuzz_seeds name)
   add_dependencies(fuzzers seed_fuzz_${name})
 endfunction()
 
-shape_fuzz_instrument(shape_util shape_mesh)
+shape_fuzz_instrument(shape_util shape_mesh shape_spectral shape_descriptors)
 
 # The mesh reader on any bytes, then repair on what it reads.
 shape_fuzzer(mesh_reader SOURCES mesh_reader_fuzz.cpp LIBS shape_mesh)
@@ -64,3 +64,8 @@ shape_fuzzer(request_checks
 target_include_directories(fuzz_request_checks PRIVATE ${PROJECT_SOURCE_DIR}/server)
 shape_fuzz_seeds(request_checks SOURCES request_checks_seeds.cpp)
 target_link_libraries(seed_fuzz_request_checks PRIVATE shape_proto)
+
+# The geodesic channel's kernel (core/descriptors/geodesic_spectrum.cpp) on any mesh that reads
+# and prepares as an ingest's, at face budgets from 4 to 259.
+shape_fuzzer(geodesic SOURCES geodesic_fuzz.cpp LIBS shape_descriptors)
+shape_fuzz_seeds(geodesic SOURCES geodesic_seeds.cpp)

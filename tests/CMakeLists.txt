@@ -21,6 +21,11 @@ target_link_libraries(replay_mesh_reader PRIVATE shape_mesh)
 shape_warnings(replay_mesh_reader)
 add_test(NAME FuzzReplay.mesh_reader
          COMMAND replay_mesh_reader ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_regressions/mesh_reader)
+add_executable(replay_geodesic fuzz_replay.cpp ${PROJECT_SOURCE_DIR}/fuzz/geodesic_fuzz.cpp)
+target_link_libraries(replay_geodesic PRIVATE shape_descriptors)
+shape_warnings(replay_geodesic)
+add_test(NAME FuzzReplay.geodesic
+         COMMAND replay_geodesic ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_regressions/geodesic)
 add_executable(replay_request_checks fuzz_replay.cpp ${PROJECT_SOURCE_DIR}/fuzz/request_checks_fuzz.cpp)
 target_link_libraries(replay_request_checks PRIVATE shape_service)
 shape_warnings(replay_request_checks)

@@ -36,7 +36,7 @@ EdgeGraph shortcutGraph(const Mesh& mesh) {
   std::vector<std::tuple<int, int, double>> edges;
   edges.reserve(4 * opposite.size());
   for (const auto& [ab, corners] : opposite) {
-    const auto [a, b] = ab;
+    const int a = ab.first, b = ab.second;  // plain names: a lambda below captures a
     const double ab_length = (mesh.V.row(b) - mesh.V.row(a)).norm();
     edges.emplace_back(a, b, ab_length);
     edges.emplace_back(b, a, ab_length);
