@@ -968,6 +968,35 @@ TEST(SpectrumCache, RoundTripsAndIgnoresCorruptEntries) {
   EXPECT_FALSE(cache.loadVector(key).has_value());
 }
 
+// A cold evaluation computes a shape's geodesic magnitudes on the mesh its spectrum was
+// computed on (cachedShapeSpectrum hands it over on a miss): the same numbers as reading the
+// bytes again, and the cache then serves both without it.
+TEST(SpectrumCache, TheKernelOnTheSpectrumsPreparedMeshEqualsReadingTheBytesAgain) {
+  test::TempDir dir("cache-prepared");
+  const SpectrumCache cache(dir.path().string());
+  const std::string bytes = test::offBytes(torus(1.0, 0.4, 24, 12));
+  RetrievalOptions o;
+  o.eigen.k = 20;
+  o.geodesic_faces = 200;  // below the torus's 576 faces: the kernel's copy is simplified
+  Mesh prepared;
+  bool hit = true;
+  const Eigenbasis b = cachedShapeSpectrum(bytes, "t.off", o, cache, &hit, {}, &prepared);
+  EXPECT_FALSE(hit);
+  const PreparedMesh again = loadMeshFromBytes(bytes, "off", o.prepare);
+  ASSERT_EQ(prepared.numVertices(), again.mesh.numVertices());
+  EXPECT_EQ(prepared.V, again.mesh.V);
+  EXPECT_EQ(prepared.F, again.mesh.F);
+  const Eigen::VectorXd shared = cachedGeodesicSpectrum(bytes, "t.off", o, cache, &prepared);
+  ASSERT_GT(shared.size(), 10);
+  EXPECT_EQ(shared, shapeGeodesicSpectrum(again.mesh, o));
+  // Both now come from the cache: a hit leaves the mesh as it was.
+  Mesh untouched;
+  EXPECT_EQ(cachedShapeSpectrum(bytes, "t.off", o, cache, &hit, {}, &untouched).values, b.values);
+  EXPECT_TRUE(hit);
+  EXPECT_EQ(untouched.numVertices(), 0);
+  EXPECT_EQ(cachedGeodesicSpectrum(bytes, "t.off", o, cache), shared);
+}
+
 // A query mesh is simplified to the collection's median face count when it has more than
 // twice the faces of nine in ten stored shapes and its vertex count gives it more eigenpairs
 // than the median shape; never when both reach the cap, or under one k for every mesh.

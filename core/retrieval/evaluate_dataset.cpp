@@ -51,16 +51,17 @@ EvaluationResult evaluateDataset(const Dataset& dataset, const RetrievalOptions&
         const std::string bytes = readFileBytes(dataset.items[i].path, "mesh file");
         bool hit = false;
         hashes[i] = contentHash(bytes);
-        const Eigenbasis basis =
-            cachedShapeSpectrum(bytes, dataset.items[i].path, per_shape, cache, &hit, cancel);
+        Mesh prepared;  // on a miss, the mesh the spectrum was computed on (for the kernel)
+        const Eigenbasis basis = cachedShapeSpectrum(bytes, dataset.items[i].path, per_shape, cache,
+                                                     &hit, cancel, &prepared);
         if (hit) ++hits;
         spectrum_seconds[i] = shape_watch.lap();
         cancel.check("the evaluation");
         try {
           features[i] = computeShapeFeatures(basis, options, false, cancel);
           if (options.pyramid.geodesic > 0)
-            features[i].geodesic =
-                cachedGeodesicSpectrum(bytes, dataset.items[i].path, per_shape, cache);
+            features[i].geodesic = cachedGeodesicSpectrum(bytes, dataset.items[i].path, per_shape,
+                                                          cache, hit ? nullptr : &prepared);
         } catch (const Error& e) {
           if (e.code() == ErrorCode::kCancelled) throw;
           throw Error(e.code(), dataset.items[i].path + ": " + e.what());

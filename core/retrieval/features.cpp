@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <sstream>
+#include <utility>
 
 #include "bof/fused_pyramid.h"
 #include "bof/spectrum_channel.h"
@@ -93,7 +94,7 @@ Eigenbasis computeShapeSpectrum(const Mesh& mesh, const RetrievalOptions& option
 
 Eigenbasis cachedShapeSpectrum(const std::string& bytes, const std::string& path,
                                const RetrievalOptions& options, const SpectrumCache& cache,
-                               bool* cache_hit, const Cancellation& cancel) {
+                               bool* cache_hit, const Cancellation& cancel, Mesh* prepared) {
   EigenOptions keyed = options.eigen;
   keyed.k = options.eigen.k * 1000003 + static_cast<int>(options.k_fraction * 1e6);
   std::ostringstream rule;
@@ -106,9 +107,10 @@ Eigenbasis cachedShapeSpectrum(const std::string& bytes, const std::string& path
   }
   if (cache_hit) *cache_hit = false;
   try {
-    const PreparedMesh pm = loadMeshFromBytes(bytes, formatFromPath(path), options.prepare);
+    PreparedMesh pm = loadMeshFromBytes(bytes, formatFromPath(path), options.prepare);
     Eigenbasis b = computeShapeSpectrum(pm.mesh, options, cancel);
     cache.store(key, b);
+    if (prepared) *prepared = std::move(pm.mesh);
     return b;
   } catch (const Error& e) {
     if (e.code() == ErrorCode::kCancelled) throw;
@@ -125,8 +127,8 @@ Eigen::VectorXd shapeGeodesicSpectrum(const Mesh& mesh, const RetrievalOptions& 
 }
 
 Eigen::VectorXd cachedGeodesicSpectrum(const std::string& bytes, const std::string& path,
-                                       const RetrievalOptions& options,
-                                       const SpectrumCache& cache) {
+                                       const RetrievalOptions& options, const SpectrumCache& cache,
+                                       const Mesh* prepared) {
   if (options.geodesic_faces <= 0) return {};
   std::ostringstream rule;
   rule << "geodesic|faces=" << options.geodesic_faces << "|terms=" << kGeodesicTerms
@@ -134,8 +136,13 @@ Eigen::VectorXd cachedGeodesicSpectrum(const std::string& bytes, const std::stri
   const std::string key = SpectrumCache::key(bytes, options.prepare, EigenOptions{}, rule.str());
   if (auto cached = cache.loadVector(key)) return *cached;
   try {
-    const PreparedMesh pm = loadMeshFromBytes(bytes, formatFromPath(path), options.prepare);
-    Eigen::VectorXd g = shapeGeodesicSpectrum(pm.mesh, options);
+    Eigen::VectorXd g;
+    if (prepared) {
+      g = shapeGeodesicSpectrum(*prepared, options);
+    } else {
+      const PreparedMesh pm = loadMeshFromBytes(bytes, formatFromPath(path), options.prepare);
+      g = shapeGeodesicSpectrum(pm.mesh, options);
+    }
     cache.storeVector(key, g);
     return g;
   } catch (const Error& e) {

@@ -59,10 +59,12 @@ Eigenbasis computeShapeSpectrum(const Mesh& mesh, const RetrievalOptions& option
                                 const Cancellation& cancel = {});
 
 // computeShapeSpectrum of a mesh file's bytes, from the cache when there. `path` names the
-// file in messages (every Error but kCancelled gets it as a prefix).
+// file in messages (every Error but kCancelled gets it as a prefix). On a miss, *prepared (when
+// given) gets the prepared mesh the spectrum was computed on; on a hit it is left as it is.
 Eigenbasis cachedShapeSpectrum(const std::string& bytes, const std::string& path,
                                const RetrievalOptions& options, const SpectrumCache& cache,
-                               bool* cache_hit = nullptr, const Cancellation& cancel = {});
+                               bool* cache_hit = nullptr, const Cancellation& cancel = {},
+                               Mesh* prepared = nullptr);
 
 // The point signature the options name (#V by d), fused channels side by side; the FSG
 // descriptor with use_fsg. `cancel` reaches the FSG descriptor (the others take milliseconds).
@@ -77,9 +79,11 @@ constexpr int kGeodesicTerms = 100;
 Eigen::VectorXd shapeGeodesicSpectrum(const Mesh& mesh, const RetrievalOptions& options);
 
 // shapeGeodesicSpectrum of a mesh file's bytes, from the cache when there (`path` as in
-// cachedShapeSpectrum).
+// cachedShapeSpectrum). On a miss it is computed on `prepared` when given (the bytes prepared
+// with options.prepare, as cachedShapeSpectrum gives it), else the bytes are read again.
 Eigen::VectorXd cachedGeodesicSpectrum(const std::string& bytes, const std::string& path,
-                                       const RetrievalOptions& options, const SpectrumCache& cache);
+                                       const RetrievalOptions& options, const SpectrumCache& cache,
+                                       const Mesh* prepared = nullptr);
 
 // A shape's features from its eigenbasis: the point descriptor, φ_2, the masses and the
 // eigenvalues (the eigenvectors too when keep_vectors); not the geodesic magnitudes, which
