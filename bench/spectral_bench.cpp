@@ -1,10 +1,11 @@
-// shape-bench-spectral: times load, operator assembly, the eigen-solve and SGWS on tori of
-// about 250, 2,000, 10,000 and 50,000 vertices (or the sizes given), or on the meshes given
+// shape-bench-spectral: times load, operator assembly, the eigen-solve, SGWS and the geodesic
+// channel's kernel (simplification to 1,000 faces included) on tori of about 250, 2,000,
+// 10,000 and 50,000 vertices (or the sizes given), or on the meshes given
 // with --mesh (prepared as `evaluate` prepares them: repaired, unit area), and reports peak
 // memory. --export DIR writes each mesh's C and M (Matrix Market, exact to the last bit), the
 // shift and the eigenvalues found, for bench/eigsh_vs_scipy.py.
 // Usage: shape-bench-spectral [--k 150] [--sizes 256,2025,10000,50176] [--mesh A.off,B.off]
-// [--repeat 3] [--ncv N] [--no-sgws] [--export DIR] [--profile]
+// [--repeat 3] [--ncv N] [--no-sgws] [--no-geodesic] [--export DIR] [--profile]
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -21,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "descriptors/geodesic_spectrum.h"
 #include "descriptors/sgws.h"
 #include "mesh/prepare_mesh.h"
 #include "mesh/primitives.h"
@@ -81,7 +83,7 @@ void writeObj(const shape::Mesh& m, const std::string& path) {
 int main(int argc, char** argv) {
   shape::tuneAllocatorForLargeMatrices();
   int k = 150, repeat = 3, ncv = 0;
-  bool spectra = false, profile = false, with_sgws = true;
+  bool spectra = false, profile = false, with_sgws = true, with_geodesic = true;
   int block = 6, slices = 2;
   double tol = 1e-10;
   std::vector<int> sizes = {256, 2025, 10000, 50176};
@@ -106,6 +108,8 @@ int main(int argc, char** argv) {
       spectra = true;
     else if (a == "--profile")
       profile = true;
+    else if (a == "--no-geodesic")
+      with_geodesic = false;
     else if (a == "--no-sgws")
       with_sgws = false;
     else if (a == "--block")
@@ -124,7 +128,8 @@ int main(int argc, char** argv) {
     } else {
       std::cerr << "usage: shape-bench-spectral [--k 150] [--sizes 256,2025,10000,50176] "
                    "[--mesh A.off,B.off] [--repeat 3] [--ncv N] [--spectra] [--block B] "
-                   "[--slices S] [--tol T] [--no-sgws] [--export DIR] [--profile]\n";
+                   "[--slices S] [--tol T] [--no-sgws] [--no-geodesic] [--export DIR] "
+                   "[--profile]\n";
       return a == "--help" || a == "-h" ? 0 : 2;
     }
   }
@@ -150,10 +155,10 @@ int main(int argc, char** argv) {
     std::printf("k = %d, best of %d runs, meshes prepared as evaluate does (unit area)\n", k,
                 repeat);
   }
-  std::printf("%9s %9s %9s %11s %11s %9s %9s %10s %s\n", "vertices", "load_s", "ops_s", "eigen_s",
-              "sgws_s", "total_s", "solves", "peak_MiB", "solver");
+  std::printf("%9s %9s %9s %11s %11s %11s %9s %9s %10s %s\n", "vertices", "load_s", "ops_s",
+              "eigen_s", "sgws_s", "geodesic_s", "total_s", "solves", "peak_MiB", "solver");
   for (const Input& in : inputs) {
-    double best[4] = {1e30, 1e30, 1e30, 1e30};
+    double best[5] = {1e30, 1e30, 1e30, 1e30, 1e30};
     shape::Eigenbasis basis;
     int vertices = 0;
     Eigen::SparseMatrix<double> C;
@@ -183,14 +188,22 @@ int main(int argc, char** argv) {
         t3 = w.lap();
         if (d.rows() != pm.mesh.numVertices()) return 1;
       }
+      double t4 = 0;
+      if (with_geodesic) {
+        const Eigen::VectorXd mu = shape::geodesicSpectrum(pm.mesh);  // 1,000 faces, 100 terms
+        t4 = w.lap();
+        if (mu.size() == 0) return 1;
+      }
       vertices = pm.mesh.numVertices();
       best[0] = std::min(best[0], t0);
       best[1] = std::min(best[1], t1);
       best[2] = std::min(best[2], t2);
       best[3] = std::min(best[3], t3);
+      best[4] = std::min(best[4], t4);
     }
-    std::printf("%9d %9.4f %9.4f %11.4f %11.4f %9.4f %9d %10.1f %s %s\n", vertices, best[0],
-                best[1], best[2], best[3], best[0] + best[1] + best[2] + best[3],
+    std::printf("%9d %9.4f %9.4f %11.4f %11.4f %11.4f %9.4f %9d %10.1f %s %s\n", vertices,
+                best[0], best[1], best[2], best[3], best[4],
+                best[0] + best[1] + best[2] + best[3] + best[4],
                 basis.operator_applications, peakRssMiB(), basis.method.c_str(), in.name.c_str());
     std::fflush(stdout);
     if (!export_dir.empty()) {
