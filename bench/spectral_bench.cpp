@@ -201,9 +201,8 @@ int main(int argc, char** argv) {
       best[3] = std::min(best[3], t3);
       best[4] = std::min(best[4], t4);
     }
-    std::printf("%9d %9.4f %9.4f %11.4f %11.4f %11.4f %9.4f %9d %10.1f %s %s\n", vertices,
-                best[0], best[1], best[2], best[3], best[4],
-                best[0] + best[1] + best[2] + best[3] + best[4],
+    std::printf("%9d %9.4f %9.4f %11.4f %11.4f %11.4f %9.4f %9d %10.1f %s %s\n", vertices, best[0],
+                best[1], best[2], best[3], best[4], best[0] + best[1] + best[2] + best[3] + best[4],
                 basis.operator_applications, peakRssMiB(), basis.method.c_str(), in.name.c_str());
     std::fflush(stdout);
     if (!export_dir.empty()) {
