@@ -220,13 +220,9 @@ void addSynthetic(const std::string& db, int count, unsigned seed, const std::st
   // The global channels' blocks after the partitions (the spectrum channel's, then the
   // geodesic channel's; each a count, then its terms): each term's spread over the real shapes,
   // the scale of its noise below.
-  std::vector<std::pair<Eigen::Index, Eigen::Index>> blocks;  // (start of the count, terms)
-  Eigen::Index at = histogram_length;
-  for (int terms : {active.pyramid.spectrum, active.pyramid.geodesic})
-    if (terms > 0) {
-      blocks.emplace_back(at, terms);
-      at += terms + 1;
-    }
+  const std::vector<shape::GlobalBlock> blocks =
+      shape::globalBlocks(active.vocabulary.size(), active.pyramid);
+  const Eigen::Index at = shape::vectorLength(active.vocabulary.size(), active.pyramid);
   if (real.front().second.size() != at) throw std::runtime_error("unexpected pyramid layout");
   Eigen::VectorXd spread = Eigen::VectorXd::Zero(at);
   {

@@ -129,6 +129,28 @@ TEST(Pyramid, Chi2IsTheSumOverEntriesWithMassAndNeedsEqualLengths) {
   }
 }
 
+// The global channels' blocks after the partitions, spectrum first, each a count and its terms.
+TEST(Pyramid, GlobalBlocksFollowThePartitionsInTheVectorsOrder) {
+  PyramidOptions p;
+  p.levels = 1;  // 3 partitions of 8 words: 24 entries
+  p.spectrum = 5;
+  p.geodesic = 3;
+  auto blocks = globalBlocks(8, p);
+  ASSERT_EQ(blocks.size(), 2u);
+  EXPECT_EQ(blocks[0].start, 24);
+  EXPECT_EQ(blocks[0].terms, 5);
+  EXPECT_EQ(blocks[1].start, 30);
+  EXPECT_EQ(blocks[1].terms, 3);
+  EXPECT_EQ(blocks[1].start + 1 + blocks[1].terms, vectorLength(8, p));
+  p.spectrum = 0;
+  blocks = globalBlocks(8, p);
+  ASSERT_EQ(blocks.size(), 1u);
+  EXPECT_EQ(blocks[0].start, 24);
+  EXPECT_EQ(blocks[0].terms, 3);
+  p.geodesic = 0;
+  EXPECT_TRUE(globalBlocks(8, p).empty());
+}
+
 TEST(Pyramid, HistogramsSumAsSpecified) {
   const int n = 100, K = 5;
   const Eigen::MatrixXd c = randomCodes(n, K, 3);

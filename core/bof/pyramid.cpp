@@ -19,6 +19,17 @@ int vectorLength(int words, const PyramidOptions& options) {
          spectrumLength(options.geodesic);
 }
 
+std::vector<GlobalBlock> globalBlocks(int words, const PyramidOptions& options) {
+  std::vector<GlobalBlock> out;
+  Eigen::Index at = pyramidLength(words, options.levels);
+  for (int terms : {options.spectrum, options.geodesic})
+    if (terms > 0) {
+      out.push_back({at, terms});
+      at += spectrumLength(terms);
+    }
+  return out;
+}
+
 Eigen::VectorXd buildPyramid(const Eigen::MatrixXd& codes, const Eigen::VectorXd& phi2, int levels,
                              const Eigen::VectorXd* weights) {
   if (levels < 0 || levels > 10)
@@ -114,7 +125,8 @@ void checkLayout(const PyramidRef& a, const PyramidRef& b, int words,
     throw Error(ErrorCode::kInvalidArgument, "pyramid vectors do not match the options' layout");
 }
 
-// The global channels' part: the spectrum channel's block, then the geodesic channel's.
+// The global channels' part: the spectrum channel's block, then the geodesic channel's (as
+// globalBlocks lays them out, without its allocation: this runs for every distance).
 double globalPart(const PyramidRef& a, const PyramidRef& b, int words,
                   const PyramidOptions& options) {
   Eigen::Index at = pyramidLength(words, options.levels);

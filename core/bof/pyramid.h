@@ -41,6 +41,14 @@ int pyramidLength(int words, int levels);
 // channel's when it has them (the global channels).
 int vectorLength(int words, const PyramidOptions& options);
 
+// The global channels a vector has, in its order (spectrum, then geodesic): where each block
+// (a count, then its terms) starts, and its terms.
+struct GlobalBlock {
+  Eigen::Index start = 0;
+  int terms = 0;
+};
+std::vector<GlobalBlock> globalBlocks(int words, const PyramidOptions& options);
+
 // A shape's vector wherever it is kept: an Eigen::VectorXd or an index's row (no copy).
 using PyramidRef = Eigen::Ref<const Eigen::VectorXd>;
 

@@ -4,8 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <utility>
 
-#include "bof/spectrum_channel.h"
 #include "index/flann_index.h"
 #include "util/enum_names.h"
 #include "util/error.h"
@@ -51,15 +51,9 @@ Eigen::VectorXf indexVector(const PyramidRef& pyramid, int words, const PyramidO
 
 PyramidIndex::PyramidIndex(int words, const PyramidOptions& pyramid)
     : words_(words), pyramid_(pyramid), rows_(vectorLength(words, pyramid)) {
-  const Eigen::Index spectrum_at = pyramidLength(words, pyramid.levels);
-  const Eigen::Index geodesic_at = spectrum_at + spectrumLength(pyramid.spectrum);
-  if (pyramid.spectrum > 0 && pyramid.geodesic > 0)
-    probe_ = std::make_unique<SpectrumProbe>(
-        std::initializer_list<Eigen::Index>{spectrum_at, geodesic_at});
-  else if (pyramid.spectrum > 0)
-    probe_ = std::make_unique<SpectrumProbe>(spectrum_at);
-  else if (pyramid.geodesic > 0)
-    probe_ = std::make_unique<SpectrumProbe>(geodesic_at);
+  std::vector<Eigen::Index> starts;
+  for (const GlobalBlock& b : globalBlocks(words, pyramid)) starts.push_back(b.start);
+  if (!starts.empty()) probe_ = std::make_unique<SpectrumProbe>(std::move(starts));
 }
 
 void PyramidIndex::keep(int64_t id, const PyramidRef& pyramid) {

@@ -8,7 +8,7 @@
 
 namespace shape {
 
-SpectrumProbe::SpectrumProbe(std::initializer_list<Eigen::Index> offsets) : offsets_(offsets) {
+SpectrumProbe::SpectrumProbe(std::vector<Eigen::Index> offsets) : offsets_(std::move(offsets)) {
   if (offsets_.size() > static_cast<size_t>(kChannels)) offsets_.resize(kChannels);
 }
 

@@ -8,7 +8,6 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
-#include <initializer_list>
 #include <unordered_map>
 #include <vector>
 
@@ -25,8 +24,8 @@ class SpectrumProbe {
 
   // `offsets`: where each channel (a count, then the terms) starts in a shape's vector (at
   // most kChannels; the probe's distance is the sum of their L1 distances).
-  explicit SpectrumProbe(std::initializer_list<Eigen::Index> offsets);
-  explicit SpectrumProbe(Eigen::Index offset) : SpectrumProbe({offset}) {}
+  explicit SpectrumProbe(std::vector<Eigen::Index> offsets);
+  explicit SpectrumProbe(Eigen::Index offset) : SpectrumProbe(std::vector<Eigen::Index>{offset}) {}
 
   // Adds a shape's terms, or replaces the ones it has; the terms past its count are 0.
   void put(int64_t id, const Eigen::Ref<const Eigen::VectorXd>& vector);
