@@ -14,6 +14,7 @@
 
 #include "command_util.h"
 #include "evaluate_server.h"
+#include "retrieval/features.h"
 #include "svg_plot.h"
 #include "util/error.h"
 
@@ -193,7 +194,7 @@ ClientCommand addEvaluateCommand(CLI::App& app) {
                 "Geodesic channel: the N largest eigenvalues of the geodesic distance kernel "
                 "compared beside the histograms (0 = none; at most 100)")
       ->default_val(o.pyramid.geodesic)
-      ->check(CLI::Range(0, 100));
+      ->check(CLI::Range(0, kGeodesicTerms));
   c->add_option("--geodesic-faces", a->geodesic_faces,
                 "Geodesic channel's mesh: a copy of each mesh simplified to at most F faces")
       ->default_val(a->geodesic_faces)

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "connection.h"
+#include "retrieval/features.h"
 #include "retrieval/options.h"
 
 namespace shape {
@@ -121,7 +122,7 @@ ClientCommand addTrainCommand(CLI::App& app) {
       c->add_option("--geodesic", a->geodesic,
                     "Geodesic channel: the N largest eigenvalues of the geodesic distance kernel "
                     "(0 = none; at most 100; default: server's)")
-          ->check(CLI::Range(0, 100));
+          ->check(CLI::Range(0, kGeodesicTerms));
   c->add_option("--combine", t.combine, "single, sum, spm")
       ->check(CLI::IsMember({"single", "sum", "spm"}));
   c->add_option("--distance", t.distance, "l1, l2, chi2")

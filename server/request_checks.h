@@ -38,8 +38,8 @@ constexpr double kMaxCoordinateWeight = 1e6;
 constexpr int kMinVocabularySize = 2;
 constexpr int kMaxVocabularySize = 4096;
 constexpr int kMaxLevels = 7;
-constexpr int kMaxSpectrum = 1000;  // spectrum channel terms
-constexpr int kMaxGeodesic = 100;   // geodesic channel terms (kGeodesicTerms)
+constexpr int kMaxSpectrum = 1000;            // spectrum channel terms
+constexpr int kMaxGeodesic = kGeodesicTerms;  // geodesic channel terms
 constexpr int kMaxRestarts = 100;
 constexpr int kMaxTrainSamples = 10000000;
 

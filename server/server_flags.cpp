@@ -201,7 +201,7 @@ void addServerFlags(CLI::App& app, ServerFlags& f) {
                  "Geodesic channel of new vocabularies: the N largest eigenvalues of the geodesic "
                  "distance kernel compared beside the histograms (0 = none; at most 100)")
       ->default_val(options.pipeline.pyramid.geodesic)
-      ->check(CLI::Range(0, 100));
+      ->check(CLI::Range(0, kGeodesicTerms));
   app.add_option("--global-weight", options.pipeline.pyramid.global_weight,
                  "New vocabularies weight each global channel (spectrum, geodesic) at this "
                  "fraction of a descriptor channel's mean distance")
